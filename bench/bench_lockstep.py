@@ -116,9 +116,10 @@ class ClosedLoop:
         self.server.stop()
         busy = math.nan
         for line in self.server.log:
-            m = re.search(r"stopped after \d+ steps \((\d+) us each", line)
+            m = re.search(r"stopped after \d+ steps \((\d+) us each.*?(\d+) us of it in the engine", line)
             if m:
                 busy = float(m.group(1)) * 1e-6
+                print(f"    server: {m.group(1)} us per step busy, {m.group(2)} us of it in the engine")
         return rss, busy, seq
 
 

@@ -1,16 +1,18 @@
 """PlayerClient: one connection to an aisd server, as libplayerc++'s PlayerClient is.
 
 The client opens a Zenoh session in client mode, waits (bounded) for the server's liveliness
-token and its world info, and keeps one subscriber per data key a proxy asked for. Each data
-subscriber is a Zenoh ring channel of one sample (Player's replace rule: newest only); the
-clock ticks land in another ring. :meth:`PlayerClient.read` blocks on the clock ring, then
-takes the newest sample of every data key and decodes it, so after ``read()`` every proxy
-shows the same step (the server publishes a step's data before its tick).
+token and its world info, and subscribes to the server's frames (``sim/frame``): one sample
+per world step holding its clock tick and the data of every device, the same payloads the
+server puts on the per-device keys. :meth:`PlayerClient.read` takes the newest frame (real
+time) or the frame that answers its step request (lockstep) and decodes the data of the
+devices that proxies asked for, so after ``read()`` every proxy shows the same step. In
+lockstep a step is one sample each way: the StepReq carries the commands held since the last
+step, the Frame carries the whole step back.
 
 Channels, not Python callbacks: a callback takes the GIL on Zenoh's network thread for every
 sample and must then wake the reading thread; a channel is filled without Python and wakes
 the reader once. A small watchdog thread bounds every wait: it drops a session-local empty
-sample into the clock ring when a wait outlives ``timeout_s`` or the server's token goes.
+sample into the frame ring when a wait outlives ``timeout_s`` or the server's token goes.
 
     with PlayerClient("tcp/127.0.0.1:7447") as client:
         pos = Position2dProxy(client, robot="pioneer")
@@ -21,12 +23,13 @@ sample into the clock ring when a wait outlives ``timeout_s`` or the server's to
 
 from __future__ import annotations
 
+import os
 import random
 import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import zenoh
 from pydantic import BaseModel
@@ -41,13 +44,14 @@ from ais.client.errors import (
 )
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
-from ais.proto.sim import Clock, InfoReq, ResetReq, StepReq, TaskState, TimeMode, WorldInfo
+from ais.proto.sim import Clock, Frame, InfoReq, ResetReq, StepReq, TaskState, TimeMode, WorldInfo
 from ais.proto.transport import DEFAULT_CONNECT, open_session, session_config
 
 M = TypeVar("M", bound=BaseModel)
 
 _BLOCK = zenoh.CongestionControl.BLOCK
-_CLOCK_RING = 64  # ticks kept for read(); older ones are of no use to anybody
+_FRAME_RING = 64  # frames kept for read(); older ones are of no use to anybody
+LOCKSTEP_SPIN_S = 0.002  # [s] default: how long a lockstep read() polls before a blocking wait
 _LOCAL = zenoh.Locality.SESSION_LOCAL
 
 
@@ -55,7 +59,8 @@ class PlayerClient:
     """A connection to one aisd server (``connect`` endpoint, key ``prefix``).
 
     Raises ServerNotFound if no server answers within ``timeout_s``, SchemaMismatch if it
-    speaks another wire schema version.
+    speaks another wire schema version. ``spin_s``: in lockstep, how long read() polls for
+    the answering frame (yielding the CPU between polls) before it blocks; 0 always blocks.
     """
 
     def __init__(
@@ -65,15 +70,19 @@ class PlayerClient:
         prefix: str = "ais",
         timeout_s: float = 5.0,
         config_file: str | Path | None = None,
+        spin_s: float = LOCKSTEP_SPIN_S,
     ) -> None:
         if not timeout_s > 0:
             raise ValueError(f"timeout_s {timeout_s!r}: must be > 0")
+        if not spin_s >= 0:
+            raise ValueError(f"spin_s {spin_s!r}: must be >= 0")
+        self.spin_s = float(spin_s)
         self.keys = KeyLayout(prefix)
         self.timeout_s = float(timeout_s)
         self.endpoints = [connect] if isinstance(connect, str) else list(connect)
         self._where = ", ".join(self.endpoints)
-        self._data: dict[str, tuple[Any, type[BaseModel]]] = {}  # key -> (ring subscriber, type)
-        self._view: dict[str, BaseModel] = {}  # the frame proxies read, set by read()/reset()
+        self._wanted: dict[str, tuple[str, type[BaseModel]]] = {}  # device path -> (data key, type)
+        self._view: dict[str, BaseModel] = {}  # data key -> what proxies read, set by read()/reset()
         self._clock: Clock | None = None  # the clock of that frame
         self._server_up = threading.Event()
         self._lost = False
@@ -82,7 +91,8 @@ class PlayerClient:
         self._timed_out = 0  # id of the last wait the watchdog gave up on
         self.decode_errors = 0  # payloads from the server that failed to decode
         self._pubs: dict[str, zenoh.Publisher] = {}
-        self._pending: dict[str, tuple[zenoh.Publisher, bytes]] = {}  # lockstep commands
+        self._pending: dict[str, tuple[str, bytes]] = {}  # lockstep: cmd key -> (device path, payload)
+        self._cmd_paths: dict[str, str] = {}  # cmd key -> device path
         self._closed = False
         self._step_id = random.SystemRandom().randrange(1, 2**31)  # distinct from other clients'
         self._watchdog: threading.Thread | None = None
@@ -110,7 +120,7 @@ class PlayerClient:
                 f"no aisd server at {self._where}: the endpoint answers but no server announced"
                 f" '{k.server_token}' within {self.timeout_s:g} s (wrong --prefix?)"
             )
-        self._clock_sub = s.declare_subscriber(k.sim_clock, zenoh.handlers.RingChannel(_CLOCK_RING))
+        self._frame_sub = s.declare_subscriber(k.sim_frame, zenoh.handlers.RingChannel(_FRAME_RING))
         self._watchdog = threading.Thread(target=self._watch, name="aisc-watchdog", daemon=True)
         self._watchdog.start()
         try:
@@ -135,9 +145,9 @@ class PlayerClient:
             self._poke()
 
     def _poke(self) -> None:
-        """Wake a blocked read() with an empty, session-local sample in the clock ring."""
+        """Wake a blocked read() with an empty, session-local sample in the frame ring."""
         try:
-            self._session.put(self.keys.sim_clock, b"", allowed_destination=_LOCAL)
+            self._session.put(self.keys.sim_frame, b"", allowed_destination=_LOCAL)
         except Exception:
             pass  # closing: nobody is waiting
 
@@ -153,16 +163,39 @@ class PlayerClient:
 
     # ---- receiving ----------------------------------------------------------------------
 
-    def _decode_tick(self, payload: bytes) -> Clock | None:
+    def _decode_frame(self, payload: bytes) -> tuple[Clock, Frame] | None:
+        """A frame and its clock, or None (counted) if either does not decode."""
         try:
-            return decode(payload, Clock, key=self.keys.sim_clock)
+            frame = decode(payload, Frame, key=self.keys.sim_frame)
+            return decode(frame.clock, Clock, key=self.keys.sim_clock), frame
         except DecodeError as exc:
             self._bad(exc)
             return None
 
-    def _next_tick(self, what: str) -> Clock:
-        """Block for the next valid tick; raise ServerTimeout/ServerLost/SchemaMismatch."""
-        recv = self._clock_sub.recv
+    def _poll_frame(self, spin_s: float) -> tuple[Clock, Frame] | None:
+        """Poll for a valid frame for up to ``spin_s``, yielding the CPU between polls.
+
+        Why: a lockstep answer comes within a few hundred microseconds, and a thread that
+        blocks that long lets its vCPU idle, after which the client's decoding and control
+        code run about 3x slower on cold caches (2-vCPU VM, bench/bench_lockstep.py). The
+        yield keeps Zenoh's network threads, and the server, running on this CPU.
+        """
+        try_recv, clock, yield_cpu = self._frame_sub.try_recv, time.perf_counter, os.sched_yield
+        until = clock() + spin_s
+        while clock() < until:
+            sample = try_recv()
+            if sample is None:
+                yield_cpu()
+                continue
+            payload = sample.payload.to_bytes()
+            if payload and (got := self._decode_frame(payload)) is not None:
+                return got
+            self._raise_if_broken()
+        return None
+
+    def _next_frame(self, what: str) -> tuple[Clock, Frame]:
+        """Block for the next valid frame; raise ServerTimeout/ServerLost/SchemaMismatch."""
+        recv = self._frame_sub.recv
         self._waits += 1
         me = self._waits
         self._wait = (me, time.monotonic())
@@ -177,9 +210,9 @@ class PlayerClient:
                             f"aisd server at {self._where} stopped answering: no {what} within {self.timeout_s:g} s"
                         )
                     continue
-                tick = self._decode_tick(payload)
-                if tick is not None:
-                    return tick
+                got = self._decode_frame(payload)
+                if got is not None:
+                    return got
         finally:
             self._wait = None
 
@@ -188,23 +221,27 @@ class PlayerClient:
         if exc.version is not None:
             raise self._mismatch(exc.version)
 
-    def _take_frame(self, tick: Clock) -> None:
-        """Adopt ``tick`` and the newest sample of every data key as the proxies' frame."""
-        view = self._view
-        for key, (sub, msg_type) in self._data.items():
-            sample = sub.try_recv()
-            if sample is not None:
+    def _adopt(self, clock: Clock, frames: Sequence[Frame]) -> None:
+        """Make ``clock`` and the newest data of each wanted device in ``frames`` (oldest
+        first) the proxies' view; a device a frame does not carry keeps its last value."""
+        newest: dict[str, bytes] = {}
+        for frame in frames:
+            newest.update(frame.data)
+        view, wanted = self._view, self._wanted
+        for path, payload in newest.items():
+            want = wanted.get(path)
+            if want is not None:
+                key, msg_type = want
                 try:
-                    view[key] = decode(sample.payload.to_bytes(), msg_type, key=key)
+                    view[key] = decode(payload, msg_type, key=key)
                 except DecodeError as exc:
                     self._bad(exc)
-        self._clock = tick
+        self._clock = clock
 
     def subscribe(self, addr: DeviceAddr, msg_type: type[BaseModel]) -> str:
-        """Keep the newest ``msg_type`` published on addr's data key; returns that key."""
+        """Keep the newest ``msg_type`` data of ``addr`` from each frame; returns its data key."""
         key = self.keys.data(addr)
-        if key not in self._data:
-            self._data[key] = (self._session.declare_subscriber(key, zenoh.handlers.RingChannel(1)), msg_type)
+        self._wanted.setdefault(str(addr), (key, msg_type))
         return key
 
     def latest(self, key: str) -> BaseModel | None:
@@ -216,34 +253,40 @@ class PlayerClient:
     def read(self) -> None:
         """Return when a fresh data set has arrived; then every proxy shows that step.
 
-        Lockstep: sends a StepReq and waits for the Clock tick that answers it. Real time:
-        takes the newest tick since the last read(), waiting for the next one if none came.
-        Raises ServerTimeout, ServerLost or SchemaMismatch.
+        Lockstep: sends a StepReq (with the commands held since the last one) and waits for
+        the Frame that answers it. Real time: takes the frames that came since the last
+        read(), waiting for the next one if none came. Raises ServerTimeout, ServerLost or
+        SchemaMismatch.
         """
         if self._info.mode is TimeMode.LOCKSTEP:
-            self._flush()
             self._step_id += 1
             sid = self._step_id
-            self._step_pub.put(encode(StepReq(step_id=sid)))
-            what = f"tick for step request {sid}"
+            pending, self._pending = self._pending, {}
+            self._step_pub.put(encode(StepReq(step_id=sid, commands=dict(pending.values()))))
+            what = f"frame for step request {sid}"
             while True:
-                tick = self._next_tick(what)
-                if tick.step_id == sid:
+                got = self._poll_frame(self.spin_s) if self.spin_s > 0 else None
+                clock, frame = got if got is not None else self._next_frame(what)
+                if clock.step_id == sid:
                     break
-        else:
-            tick = None
-            while (sample := self._clock_sub.try_recv()) is not None:
-                payload = sample.payload.to_bytes()
-                if payload:
-                    tick = self._decode_tick(payload) or tick
-            if tick is None:
-                tick = self._next_tick("clock tick")
-        self._take_frame(tick)
-        # Real time: a proxy made since the last tick may not have its first sample yet
-        # (the server published before the subscription reached it). A fresh data set means
-        # every proxy has one, so take further ticks until it does (bounded by timeout_s).
-        while self._info.mode is not TimeMode.LOCKSTEP and len(self._view) < len(self._data):
-            self._take_frame(self._next_tick("first data of every subscribed device"))
+            self._adopt(clock, (frame,))
+            return
+        frames: list[Frame] = []
+        clock: Clock | None = None
+        while (sample := self._frame_sub.try_recv()) is not None:
+            payload = sample.payload.to_bytes()
+            if payload and (got := self._decode_frame(payload)) is not None:
+                clock = got[0]
+                frames.append(got[1])
+        if clock is None:
+            clock, frame = self._next_frame("frame")
+            frames.append(frame)
+        self._adopt(clock, frames)
+        # A fresh data set means every proxy has data: a device that has not published yet
+        # (a real driver's first sample may come late) is waited for, bounded by timeout_s.
+        while len(self._view) < len(self._wanted):
+            clock, frame = self._next_frame("first data of every subscribed device")
+            self._adopt(clock, (frame,))
 
     def _raise_if_broken(self) -> None:
         if self._lost:
@@ -259,15 +302,16 @@ class PlayerClient:
 
     def reset(self, seed: int | None = None) -> None:
         """Rebuild the world (``seed`` None keeps the server's); proxies then show step 0."""
-        while self._clock_sub.try_recv() is not None:
-            pass  # older ticks are of the old world
+        while self._frame_sub.try_recv() is not None:
+            pass  # older frames are of the old world
         self.request(self.keys.sim_req("reset"), ResetReq(seed=seed), Ack)
-        # The server publishes the seq-0 data and tick before its Ack: they are here already.
+        # The server publishes the seq-0 frame before its Ack: it is here already.
         while True:
-            tick = self._next_tick("step-0 tick after reset")
-            if tick.seq == 0:
+            clock, frame = self._next_frame("step-0 frame after reset")
+            if clock.seq == 0:
                 break
-        self._take_frame(tick)
+        self._view.clear()  # nothing of the old world survives a reset
+        self._adopt(clock, (frame,))
         self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
 
     # ---- requests and world state -----------------------------------------------------
@@ -363,22 +407,32 @@ class PlayerClient:
         return self._publisher(key, express=not self.lockstep)
 
     def send_command(self, key: str, payload: bytes) -> None:
-        """Send an encoded command on ``key``.
+        """Send an encoded command on a device's cmd ``key``.
 
         Real time: now. Lockstep: held until the next read() or request, newest per key
-        (Player's replace rule); the world cannot move before the next StepReq anyway, and
-        the held commands leave in one batch with that StepReq, which is sent after them.
+        (Player's replace rule); the world cannot move before the next StepReq anyway, so
+        read() sends the held commands inside that StepReq, and a request sends them on
+        their keys first. Raises ValueError if ``key`` is not a device's cmd key.
         """
         if self._info.mode is TimeMode.LOCKSTEP:
-            self._pending[key] = (self.publisher(key), payload)
+            self._pending[key] = (self._cmd_path(key), payload)
         else:
             self.publisher(key).put(payload)
+
+    def _cmd_path(self, key: str) -> str:
+        path = self._cmd_paths.get(key)
+        if path is None:
+            addr, rest = self.keys.parse_device_key(key)
+            if rest != "cmd":
+                raise ValueError(f"key {key!r} is not a device's cmd key (<prefix>/<robot>/<interface>/<index>/cmd)")
+            path = self._cmd_paths[key] = str(addr)
+        return path
 
     def _flush(self) -> None:
         if self._pending:
             pending, self._pending = self._pending, {}
-            for pub, payload in pending.values():
-                pub.put(payload)
+            for key, (_, payload) in pending.items():
+                self.publisher(key).put(payload)
 
     # ---- closing ------------------------------------------------------------------------
 
@@ -391,14 +445,13 @@ class PlayerClient:
         except Exception:
             pass  # the session may be gone already
         self._closed = True
-        subs = [sub for sub, _ in self._data.values()]
-        for obj in [*subs, getattr(self, "_clock_sub", None), getattr(self, "_token_sub", None), *self._pubs.values()]:
+        for obj in [getattr(self, "_frame_sub", None), getattr(self, "_token_sub", None), *self._pubs.values()]:
             if obj is not None:
                 try:
                     obj.undeclare()
                 except Exception:
                     pass  # closing anyway
-        self._data.clear()
+        self._wanted.clear()
         self._pubs.clear()
         if self._watchdog is not None:
             self._watchdog.join(timeout=1.0)

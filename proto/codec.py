@@ -12,11 +12,12 @@ from typing import Any, TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 """Bumped whenever a message changes incompatibly; both sides refuse a mismatch."""
 
 _REGISTRY: dict[str, type[BaseModel]] = {}
 _NAMES: dict[type[BaseModel], str] = {}
+_BINARY: set[type[BaseModel]] = set()  # bodies with raw bytes: dumped as Python, not JSON
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -31,14 +32,20 @@ class DecodeError(ValueError):
         self.version = version
 
 
-def register(name: str):
-    """Class decorator: make a message type known to the codec under a stable wire name."""
+def register(name: str, *, binary: bool = False):
+    """Class decorator: make a message type known to the codec under a stable wire name.
+
+    ``binary``: the message carries raw ``bytes`` fields (other messages' payloads), which
+    msgpack packs as bin; such a body may hold only msgpack-native values (no enums).
+    """
 
     def wrap(cls: type[M]) -> type[M]:
         if name in _REGISTRY and _REGISTRY[name] is not cls:
             raise ValueError(f"message name '{name}' registered twice")
         _REGISTRY[name] = cls
         _NAMES[cls] = name
+        if binary:
+            _BINARY.add(cls)
         return cls
 
     return wrap
@@ -55,7 +62,8 @@ def encode(msg: BaseModel) -> bytes:
         name = _NAMES[type(msg)]
     except KeyError:
         raise TypeError(f"{type(msg).__name__} is not a registered wire message") from None
-    return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": msg.model_dump(mode="json")})
+    body = msg.model_dump(mode="python" if type(msg) in _BINARY else "json")
+    return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": body})
 
 
 def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str = "?") -> M:

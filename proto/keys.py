@@ -4,6 +4,7 @@
 ``<prefix>/<robot>/<interface>/<index>/cmd``     commands to the device
 ``<prefix>/<robot>/<interface>/<index>/req/<n>`` queryables for requests
 ``<prefix>/sim/clock``                           one tick per world step (after that step's data)
+``<prefix>/sim/frame``                           one per world step: its tick and all its data
 ``<prefix>/sim/step``                            lockstep: a client asks for one period
 ``<prefix>/sim/req/<n>``                         world requests (info, reset)
 Liveliness tokens: ``<prefix>/@dev/<robot>/<interface>/<index>`` per device and
@@ -74,6 +75,11 @@ class KeyLayout:
     def sim_clock(self) -> str:
         """World clock ticks."""
         return f"{self.prefix}/sim/clock"
+
+    @property
+    def sim_frame(self) -> str:
+        """World frames: one step's clock tick and every device's data in one sample."""
+        return f"{self.prefix}/sim/frame"
 
     @property
     def sim_step(self) -> str:

@@ -1,8 +1,11 @@
 """sim: the world's clock, lockstep stepping, reset and description.
 
 clock        Clock           one per world step, published after that step's device data
-step         StepReq         lockstep only: advance the world one control period (no reply;
-                             the answer is the Clock tick with the same seq)
+frame        Frame           one per world step, last: its Clock and every device's data, the
+                             same bytes as on their own keys (what PlayerClient reads)
+step         StepReq         lockstep only: advance the world one control period, after
+                             applying the commands it carries (no reply; the answer is the
+                             Frame whose clock has the same step_id)
 req/info     InfoReq -> WorldInfo     world, mode, period, robots and their devices, task
 req/reset    ResetReq -> Ack          rebuild the world from its file with a seed
 """
@@ -44,11 +47,37 @@ class Clock(Message):
     tasks: dict[str, TaskState] = Field(default_factory=dict, description="per robot name")
 
 
-@register("sim.step")
+@register("sim.step", binary=True)
 class StepReq(Message):
-    """Advance the world one control period (lockstep)."""
+    """Advance the world one control period (lockstep).
+
+    ``commands`` are the client's commands held since its last step, newest per device: each
+    is applied (validated, refused or counted) exactly as if it had been put on that
+    device's cmd key just before this request. One message per step instead of one per
+    device keeps a lockstep step at one round trip.
+    """
 
     step_id: int = Field(ge=1, description="client-chosen id echoed in the Clock tick")
+    commands: dict[str, bytes] = Field(
+        default_factory=dict,
+        description="device path '<robot>/<interface>/<index>' -> the payload for its cmd key",
+    )
+
+
+@register("sim.frame", binary=True)
+class Frame(Message):
+    """One world step whole: its Clock tick and the data of every device, in one sample.
+
+    The payloads are byte for byte those published on ``sim/clock`` and on each device's
+    data key that step, so a frame decodes through the same path as they do and a recorded
+    frame replays them exactly.
+    """
+
+    clock: bytes = Field(description="the step's Clock payload")
+    data: dict[str, bytes] = Field(
+        default_factory=dict,
+        description="device path '<robot>/<interface>/<index>' -> its data payload of this step",
+    )
 
 
 @register("sim.info_req")

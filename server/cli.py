@@ -131,8 +131,9 @@ def serve(
             parent_pid = None
     st = node.stats
     logging.getLogger("ais.server").info(
-        "stopped after %d steps (%.0f us each to step and publish), %d commands, %d requests, %d bad payloads",
-        st.steps, st.mean_step_s * 1e6, st.commands, st.queries, st.decode_errors,
+        "stopped after %d steps (%.0f us each to step and publish, %.0f us of it in the engine),"
+        " %d commands, %d requests, %d bad payloads",
+        st.steps, st.mean_step_s * 1e6, st.mean_engine_s * 1e6, st.commands, st.queries, st.decode_errors,
     )
 
 

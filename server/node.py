@@ -15,15 +15,19 @@ the lockstep step of bench/bench_lockstep.py went from about 740 to 600 us (medi
 interleaved A/B runs on a 2-vCPU VM); in plain Zenoh the same message pattern costs 55 us
 with channels against 130-250 us with callbacks.
 
-Per step the node publishes each device's data, then the Clock tick: a client that sees the
-tick has that step's data. Lockstep advances one period per StepReq; real time steps every
-``period_s / speed`` seconds on a monotonic schedule.
+Per step the node publishes each device's data, then the Clock tick, then the Frame that
+carries those same payloads in one sample: a client that sees the tick or the frame has that
+step's data. PlayerClient reads frames, so a lockstep step is one sample each way (a StepReq
+carrying the held commands, a Frame back); puts on keys nobody subscribes to cost well under a
+microsecond (bench/bench_lockstep.py). Lockstep advances one period per StepReq; real time
+steps every ``period_s / speed`` seconds on a monotonic schedule.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 import queue
 import secrets
 import threading
@@ -39,7 +43,7 @@ from pydantic import BaseModel
 from ais.proto import Ack, DecodeError, DeviceAddr, Interface, KeyLayout, Pose2d, decode, encode
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, Position2dCmd, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
-from ais.proto.sim import Clock, InfoReq, ResetReq, RobotInfo, StepReq, TaskInfo, TimeMode, WorldInfo
+from ais.proto.sim import Clock, Frame, InfoReq, ResetReq, RobotInfo, StepReq, TaskInfo, TimeMode, WorldInfo
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
 from ais.server.clock import RateLimitedLog, Schedule
 from ais.server.engine import Engine, RobotSlot
@@ -78,11 +82,17 @@ class NodeStats:
     bad_commands: int = 0  # decoded commands the engine refused (non-finite values, ...)
     ignored_steps: int = 0  # StepReq received in real-time mode
     step_busy_s: float = 0.0  # [s] wall time spent stepping and publishing (engine + encode + put)
+    step_engine_s: float = 0.0  # [s] of which in the engine (physics, sensors, task)
 
     @property
     def mean_step_s(self) -> float:
         """[s] mean wall time of one step and its publishing."""
         return self.step_busy_s / self.steps if self.steps else 0.0
+
+    @property
+    def mean_engine_s(self) -> float:
+        """[s] mean wall time of one step in the engine alone (no encoding, no puts)."""
+        return self.step_engine_s / self.steps if self.steps else 0.0
 
 
 class Node:
@@ -136,7 +146,9 @@ class Node:
         self._session: zenoh.Session | None = None
         self._decls: list[Any] = []  # undeclared in reverse order at close
         self._data_pubs: dict[DeviceAddr, zenoh.Publisher] = {}
+        self._cmd_paths: dict[str, DeviceAddr] = {}  # '<robot>/position2d/<i>' -> its address
         self._clock_pub: zenoh.Publisher | None = None
+        self._frame_pub: zenoh.Publisher | None = None
         self._badlog = RateLimitedLog(log)
         self._schedule: Schedule | None = None  # real time only
         self._closed = False
@@ -218,14 +230,18 @@ class Node:
         recv, try_recv, routes, lockstep = self._inbox.recv, self._inbox.try_recv, self._routes, self.lockstep
         # Lockstep: poll for a while before blocking. A blocking wait lets the vCPU idle and
         # the next step then runs on cold caches; measured on 2 cores, polling 1 ms halves
-        # the closed-loop step (bench/bench_lockstep.py). Real time has nothing to gain.
+        # the closed-loop step (bench/bench_lockstep.py). Yielding between polls lets the
+        # network threads and a polling client run here too (A/B with a polling client:
+        # 431 against 659 us a step, medians of 4 interleaved rounds). Real time has nothing
+        # to gain.
         spin_s = LOCKSTEP_SPIN_S if lockstep else 0.0
-        clock = time.perf_counter
+        clock, yield_cpu = time.perf_counter, os.sched_yield
         while not self._stopping.is_set():
             sample = try_recv()
             if sample is None and spin_s > 0.0:
                 until = clock() + spin_s
                 while sample is None and clock() < until:
+                    yield_cpu()
                     sample = try_recv()
             if sample is None:
                 sample = recv()
@@ -280,20 +296,23 @@ class Node:
     def _step(self, step_id: int) -> None:
         t0 = time.perf_counter()
         self._engine.step()
-        self._publish(step_id)
+        self._publish(step_id, t0)
         self.stats.step_busy_s += time.perf_counter() - t0
         self.stats.steps += 1
 
-    def _publish(self, step_id: int) -> None:
+    def _publish(self, step_id: int, t0: float | None = None) -> None:
         eng = self._engine
         pubs = self._data_pubs
-        # Encode everything first, then put in one burst: the puts (not express) leave in
-        # as few batches as the network thread needs, with one wake-up of it.
-        out = [(pubs[addr], encode(msg)) for addr, msg in eng.sample().items() if addr in pubs]
-        tick = Clock(time_s=eng.time_s, seq=eng.seq, step_id=step_id, tasks=eng.task_states())
-        out.append((self._clock_pub, encode(tick)))  # last: who sees it has this step's data
-        for pub, payload in out:
-            pub.put(payload)
+        samples, tasks = eng.sample(), eng.task_states()
+        if t0 is not None:
+            self.stats.step_engine_s += time.perf_counter() - t0
+        data = {addr: encode(msg) for addr, msg in samples.items() if addr in pubs}
+        clock = encode(Clock(time_s=eng.time_s, seq=eng.seq, step_id=step_id, tasks=tasks))
+        frame = encode(Frame(clock=clock, data={str(addr): payload for addr, payload in data.items()}))
+        for addr, payload in data.items():
+            pubs[addr].put(payload)
+        self._clock_pub.put(clock)  # type: ignore[union-attr]
+        self._frame_pub.put(frame)  # type: ignore[union-attr]  # last: the whole step is out
 
     def _on_step(self, payload: bytes) -> None:
         try:
@@ -301,6 +320,17 @@ class Node:
         except DecodeError as exc:
             self._bad(exc)
             return
+        for path, payload in req.commands.items():
+            addr = self._cmd_paths.get(path)
+            if addr is None:
+                self.stats.bad_commands += 1
+                known = ", ".join(self._cmd_paths) or "none"
+                self._badlog.warning(
+                    f"step request on '{self.keys.sim_step}': command for {path!r} refused:"
+                    f" no such device takes commands (these do: {known})"
+                )
+                continue
+            self._on_cmd(addr, payload)
         self._step(req.step_id)
 
     def _on_cmd(self, addr: DeviceAddr, payload: bytes) -> None:
@@ -470,14 +500,16 @@ class Node:
                 k.data(addr), congestion_control=block, express=self._express_data, allowed_destination=remote))
             if addr.interface is Interface.POSITION2D:
                 self._routes[k.cmd(addr)] = (_CMD, addr)
+                self._cmd_paths[str(addr)] = addr
             for name, handler in self._device_handlers(addr).items():
                 queryable(k.req(addr, name), handler)
             keep(s.liveliness().declare_token(k.device_token(addr)))
-        # Not express: the network thread, woken by the first put, sends what the burst has
-        # queued by then in few batches. Measured in plain Zenoh with this pattern: express
-        # data 345-353 us per step, data batched + express clock 244, all batched 204-209.
+        # Per-device data and the tick are not express: they queue in the current batch and
+        # the express frame, put last, sends that batch at once (order kept within a priority).
         self._clock_pub = keep(s.declare_publisher(
             k.sim_clock, congestion_control=block, express=self._express_data, allowed_destination=remote))
+        self._frame_pub = keep(s.declare_publisher(
+            k.sim_frame, congestion_control=block, express=True, allowed_destination=remote))
         queryable(k.sim_req("info"), self._on_info)
         queryable(k.sim_req("reset"), lambda raw, key: self._reset(decode(raw, ResetReq, key=key)))
         keep(s.liveliness().declare_token(k.server_token))  # last: the server is ready

@@ -11,9 +11,10 @@ import zenoh
 
 from ais.client import IrProxy, PlayerClient, Position2dProxy, SonarProxy
 from ais.client.errors import SchemaMismatch, ServerLost, ServerNotFound, ServerTimeout, UnknownDevice
-from ais.proto import SCHEMA_VERSION, DeviceAddr, Interface, KeyLayout, encode
+from ais.proto import SCHEMA_VERSION, DeviceAddr, Interface, KeyLayout, Stamp, encode
 from ais.proto.position2d import Position2dCmd
-from ais.proto.sim import Clock, StepReq, TaskInfo, TimeMode, WorldInfo
+from ais.proto.sim import Clock, Frame, StepReq, TaskInfo, TimeMode, WorldInfo
+from ais.proto.sonar import SonarData
 from ais.proto.transport import open_session, session_config
 
 from netutil import free_endpoint, serving
@@ -69,6 +70,22 @@ def test_bad_step_payload_is_counted_and_steps_nothing(node, client):
     assert node.stats.decode_errors == errors + 1
 
 
+def test_bad_commands_inside_a_step_request_are_refused_and_the_step_still_runs(node, client):
+    pos = Position2dProxy(client, robot="pioneer")
+    client.read()
+    seq, errors, bad = client.seq, node.stats.decode_errors, node.stats.bad_commands
+    req = StepReq(step_id=7, commands={
+        "nobody/position2d/0": encode(Position2dCmd(vx=0.5, va=0.0)),  # no such device
+        "pioneer/sonar/0": encode(Position2dCmd(vx=0.5, va=0.0)),  # takes no commands
+        "pioneer/position2d/0": b"\xff\xfe garbage",
+    })
+    client.publisher(client.keys.sim_step).put(encode(req))
+    client.read()
+    assert client.seq == seq + 2  # the bad request's step ran, then ours
+    assert node.stats.bad_commands == bad + 2 and node.stats.decode_errors == errors + 1
+    assert math.hypot(pos.x, pos.y) < 1e-6 and pos.xspeed == 0.0
+
+
 def test_unknown_robot_lists_the_robots(client):
     with pytest.raises(UnknownDevice, match="robots are pioneer"):
         Position2dProxy(client, robot="nobody")
@@ -97,7 +114,7 @@ class _FakeServer:
     """A Zenoh peer announcing an aisd server that speaks another schema version.
 
     We cannot run an aisd of another version, so this peer answers info with an envelope
-    whose version differs (``info_version``) and can publish clock ticks of any version.
+    whose version differs (``info_version``) and can publish frames of any version.
     """
 
     def __init__(self, info_version: int) -> None:
@@ -148,12 +165,39 @@ def test_schema_mismatch_on_data():
 
             reader = threading.Thread(target=read)
             reader.start()
-            # Tick until the reader gives up: it must raise SchemaMismatch, not time out.
-            tick = _other_version(Clock(time_s=0.1, seq=1))
+            # Publish frames until the reader gives up: it must raise SchemaMismatch, not time out.
+            frame = _other_version(Frame(clock=encode(Clock(time_s=0.1, seq=1))))
             while reader.is_alive():
-                fake.session.put(fake.keys.sim_clock, tick)
+                fake.session.put(fake.keys.sim_frame, frame)
                 reader.join(timeout=0.05)
             assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors
+    finally:
+        fake.close()
+
+
+def test_schema_mismatch_inside_a_frame():
+    """A frame of our version carrying a device payload of another is a mismatch too."""
+    fake = _FakeServer(info_version=SCHEMA_VERSION)
+    try:
+        with PlayerClient(fake.endpoint, timeout_s=5.0) as client:
+            client.subscribe(DeviceAddr(robot="pioneer", interface=Interface.SONAR, index=0), SonarData)
+            errors: list[BaseException] = []
+
+            def read() -> None:
+                try:
+                    client.read()
+                except BaseException as exc:
+                    errors.append(exc)
+
+            reader = threading.Thread(target=read)
+            reader.start()
+            old_sonar = _other_version(SonarData(stamp=Stamp(time_s=0.1, seq=1), ranges=[1.0] * 16))
+            frame = encode(Frame(clock=encode(Clock(time_s=0.1, seq=1)), data={"pioneer/sonar/0": old_sonar}))
+            while reader.is_alive():
+                fake.session.put(fake.keys.sim_frame, frame)
+                reader.join(timeout=0.05)
+            assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors
+            assert errors[0].server_version == SCHEMA_VERSION + 98
     finally:
         fake.close()
 
@@ -174,7 +218,7 @@ def test_silent_server_times_out():
     fake = _FakeServer(info_version=SCHEMA_VERSION)  # announces itself, never ticks
     try:
         with PlayerClient(fake.endpoint, timeout_s=0.3) as client:
-            with pytest.raises(ServerTimeout, match="stopped answering: no clock tick within 0.3 s"):
+            with pytest.raises(ServerTimeout, match="stopped answering: no frame within 0.3 s"):
                 client.read()
     finally:
         fake.close()

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
+import zenoh
 
 from ais.client import BlobfinderProxy, PlayerClient, Position2dProxy, SonarProxy
 from ais.client.errors import RequestFailed
@@ -13,7 +15,7 @@ from ais.drivers.description import resolve_robot
 from ais.proto import Ack, DeviceAddr, Interface, decode
 from ais.proto.position2d import GeomReq
 from ais.proto.ranger import RangerGeom
-from ais.proto.sim import TaskState, TimeMode
+from ais.proto.sim import Clock, Frame, TaskState, TimeMode
 
 
 @pytest.fixture
@@ -64,6 +66,34 @@ def test_command_before_step_applies_in_that_step(client):
     pos.set_speed(0.0, 0.5)
     client.read()
     assert pos.yawspeed > 0.0  # the set-point sent before read() drove this step
+
+
+def _recv(sub, timeout_s: float = 5.0) -> bytes:
+    deadline = time.monotonic() + timeout_s
+    while (sample := sub.try_recv()) is None:
+        assert time.monotonic() < deadline, "no sample"
+        time.sleep(0.001)
+    return sample.payload.to_bytes()
+
+
+def test_a_frame_carries_the_bytes_of_every_data_key_and_the_tick(node, client):
+    """What PlayerClient reads (sim/frame) is byte for byte what the device keys carry."""
+    session, keys = client._session, client.keys  # a second subscriber in the same session
+    subs = {str(a): session.declare_subscriber(keys.data(a), zenoh.handlers.FifoChannel(8)) for a in client.devices()}
+    subs["clock"] = session.declare_subscriber(keys.sim_clock, zenoh.handlers.FifoChannel(8))
+    frames = session.declare_subscriber(keys.sim_frame, zenoh.handlers.FifoChannel(8))
+    try:
+        time.sleep(0.3)  # let the subscriptions reach the server
+        client.read()
+        frame = decode(_recv(frames), Frame)
+        got = {k: _recv(sub) for k, sub in subs.items()}
+        assert set(frame.data) == set(got) - {"clock"}
+        for path, payload in frame.data.items():
+            assert payload == got[path], path
+        assert frame.clock == got["clock"] and decode(frame.clock, Clock).seq == client.seq
+    finally:
+        for sub in (*subs.values(), frames):
+            sub.undeclare()
 
 
 def test_geometry_matches_the_robot_description(client):
