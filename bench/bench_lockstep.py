@@ -8,12 +8,15 @@
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
     z_ping/z_pong do it: the pong echoes in its callback, the ping waits in recv().
 (d) For reference, (b)'s message pattern in plain Zenoh with no engine and no codec: the client
-    puts a command and a step; the far side's main thread takes them from one FIFO channel
-    and puts 3 data samples and a clock tick; the client waits for the tick in recv().
+    puts one step request (with a command) and polls for the answer as PlayerClient does; the
+    far side's main thread polls one FIFO channel as aisd does, puts 3 data samples and a
+    clock tick that nobody subscribes to, then the frame.
 
-The parts run interleaved in rounds (this 2-vCPU VM's speed drifts with other load), and
-the ratio is taken per round. Prints the lockstep overhead (b - a) and its ratio to (c), the
-server's own time per step, and its resident memory (VmRSS).
+The parts run interleaved in rounds (this 2-vCPU VM's speed drifts with other load), and the
+ratios are taken per round. The lockstep overhead is the step round trip minus the engine
+time of those same steps, as aisd measured it (``sim/req/stats``); the engine is slower there
+than alone in (a) because the loop waits between steps (cold caches), so (b - a) is printed
+too. Also the server's own time per step and its resident memory (VmRSS).
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -97,8 +99,10 @@ class ClosedLoop:
         self.k = 0
         self.run(50)
 
-    def run(self, n: int) -> list[float]:
+    def run(self, n: int) -> tuple[list[float], float, float]:
+        """n steps; returns (per-step times, aisd's engine and busy time per step) [s]."""
         client, pos, sonar, blob, per = self.client, self.pos, self.sonar, self.blob, []
+        before = client.server_stats()
         for _ in range(n):
             t0 = time.perf_counter()
             client.read()
@@ -106,42 +110,50 @@ class ClosedLoop:
             pos.set_speed(*_cmd(self.k))
             per.append(time.perf_counter() - t0)
             self.k += 1
-        return per
+        after = client.server_stats()
+        steps = after.steps - before.steps
+        return per, (after.step_engine_s - before.step_engine_s) / steps, (after.step_busy_s - before.step_busy_s) / steps
 
-    def close(self) -> tuple[float, float, int]:
-        """Stop; returns (server VmRSS [KiB], server's own mean step time [s], steps)."""
+    def close(self) -> float:
+        """Stop; returns the server's VmRSS [KiB]."""
         rss = _vm_rss_kib(self.server.pid)
-        seq = self.client.seq or 0
         self.client.close()
         self.server.stop()
-        busy = math.nan
-        for line in self.server.log:
-            m = re.search(r"stopped after \d+ steps \((\d+) us each.*?(\d+) us of it in the engine", line)
-            if m:
-                busy = float(m.group(1)) * 1e-6
-                print(f"    server: {m.group(1)} us per step busy, {m.group(2)} us of it in the engine")
-        return rss, busy, seq
+        return rss
+
+
+FRAME = b"f" * 670  # the size of a W2 Pioneer frame (3 devices and the tick)
+STEP = b"s" * 60  # the size of a StepReq carrying one velocity command
 
 
 def far_end(endpoint: str) -> None:
     """The other process of (c) and (d)."""
     with open_session(session_config(mode="router", listen=[endpoint])) as s:
+        remote = zenoh.Locality.REMOTE
         pong = s.declare_publisher("bench/pong", congestion_control=BLOCK, express=True)
-        data = [s.declare_publisher(f"bench/pat/d{i}", congestion_control=BLOCK) for i in range(3)]
-        clock = s.declare_publisher("bench/pat/clock", congestion_control=BLOCK, express=True)
+        data = [s.declare_publisher(f"bench/pat/d{i}", congestion_control=BLOCK, allowed_destination=remote)
+                for i in range(4)]
+        frame = s.declare_publisher("bench/pat/frame", congestion_control=BLOCK, express=True,
+                                    allowed_destination=remote)
         echo = s.declare_subscriber("bench/ping", _cb(lambda smp: pong.put(smp.payload.to_bytes())))
         inbox = s.declare_subscriber("bench/pat/in/**", zenoh.handlers.FifoChannel(256))
         print("ready", flush=True)
-        sample = b"d" * 150
+        sample, try_recv, clock = b"d" * 150, inbox.try_recv, time.perf_counter
         while True:
-            smp = inbox.recv()
+            smp = try_recv()
+            until = clock() + 0.001  # aisd's LOCKSTEP_SPIN_S
+            while smp is None and clock() < until:
+                os.sched_yield()
+                smp = try_recv()
+            if smp is None:
+                smp = inbox.recv()
             key = str(smp.key_expr)
             if key.endswith("/quit"):
                 break
             if key.endswith("/step"):
                 for p in data:
                     p.put(sample)
-                clock.put(smp.payload.to_bytes())
+                frame.put(FRAME)
         echo.undeclare()
         inbox.undeclare()
 
@@ -155,10 +167,8 @@ class RawZenoh:
         assert self.proc.stdout is not None and self.proc.stdout.readline().strip() == "ready"
         self.s = open_session(session_config(mode="client", connect=[ep]))
         self.pong = self.s.declare_subscriber("bench/pong", zenoh.handlers.FifoChannel(16))
-        self.clock = self.s.declare_subscriber("bench/pat/clock", zenoh.handlers.RingChannel(16))
-        self.data = [self.s.declare_subscriber(f"bench/pat/d{i}", zenoh.handlers.RingChannel(1)) for i in range(3)]
+        self.frame = self.s.declare_subscriber("bench/pat/frame", zenoh.handlers.RingChannel(64))
         self.ping = self.s.declare_publisher("bench/ping", congestion_control=BLOCK, express=True)
-        self.cmd = self.s.declare_publisher("bench/pat/in/cmd", congestion_control=BLOCK)
         self.step = self.s.declare_publisher("bench/pat/in/step", congestion_control=BLOCK, express=True)
         self.ping_pong(100), self.pattern(100)
 
@@ -172,20 +182,23 @@ class RawZenoh:
         return per
 
     def pattern(self, n: int) -> list[float]:
-        per, recv = [], self.clock.recv
+        per, try_recv, clock = [], self.frame.try_recv, time.perf_counter
         for _ in range(n):
-            t0 = time.perf_counter()
-            self.cmd.put(b"c" * 70)
-            self.step.put(b"s" * 30)
-            recv()
-            for d in self.data:
-                d.try_recv()
-            per.append(time.perf_counter() - t0)
+            t0 = clock()
+            self.step.put(STEP)
+            until = t0 + 0.002  # PlayerClient's LOCKSTEP_SPIN_S
+            smp = try_recv()
+            while smp is None and clock() < until:
+                os.sched_yield()
+                smp = try_recv()
+            if smp is None:
+                self.frame.recv()
+            per.append(clock() - t0)
         return per
 
     def close(self) -> None:
         self.s.put("bench/pat/in/quit", b"")
-        for x in (self.pong, self.clock, *self.data, self.ping, self.cmd, self.step):
+        for x in (self.pong, self.frame, self.ping, self.step):
             x.undeclare()
         self.s.close()
         try:
@@ -212,42 +225,47 @@ def main() -> None:
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world};"
           f" {args.rounds} rounds x {args.steps} per part; {os.cpu_count()} cpus")
     eng, loop, raw = EngineLoop(args.world), ClosedLoop(args.world), RawZenoh()
-    A, A_idle, B, C, D, ratios = [], [], [], [], [], []
+    A, A_idle, B, C, D, E, BUSY, ratios, ratios_a = [], [], [], [], [], [], [], [], []
     try:
         for r in range(args.rounds):
             a = eng.run(args.steps)
             a_idle = eng.run(args.steps // 4, idle_s=0.0005)
-            b = loop.run(args.steps)
+            b, e, busy = loop.run(args.steps)
             c = raw.ping_pong(args.steps)
             d = raw.pattern(args.steps)
-            ratio = (_med(b) - _med(a)) / _med(c)
+            ratio, ratio_a = (_med(b) - e) / _med(c), (_med(b) - _med(a)) / _med(c)
             ratios.append(ratio)
-            print(f"  round {r + 1}: a {_med(a) * 1e6:5.0f}  b {_med(b) * 1e6:5.0f}  c {_med(c) * 1e6:5.0f}"
-                  f"  d {_med(d) * 1e6:5.0f} us (medians);  (b - a) / c = {ratio:.2f}")
+            ratios_a.append(ratio_a)
+            print(f"  round {r + 1}: a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
+                  f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f} us;"
+                  f"  (b - engine) / c = {ratio:.2f}, (b - a) / c = {ratio_a:.2f}")
             A += a
             A_idle += a_idle
             B += b
             C += c
             D += d
+            E.append(e)
+            BUSY.append(busy)
     finally:
-        rss, busy, seq = loop.close()
+        rss = loop.close()
         raw.close()
         eng.eng.close()
     period = 0.1
-    a, b, c, d = _med(A), _med(B), _med(C), _med(D)
+    a, b, c, d, e = _med(A), _med(B), _med(C), _med(D), _med(E)
     print(f"(a) engine alone:     {a * 1e6:6.0f} us/step median (mean {statistics.fmean(A) * 1e6:.0f})"
           f" = {period / statistics.fmean(A):6.0f} x real time;"
           f" with 0.5 ms idle between steps {_med(A_idle) * 1e6:.0f} us (cold caches, as in the loop)")
     print(f"(b) closed loop tcp:  {b * 1e6:6.0f} us/step median (mean {statistics.fmean(B) * 1e6:.0f})"
           f" = {period / statistics.fmean(B):6.0f} x real time (median {period / b:.0f} x)   [target >= 400x]")
-    print(f"    server's own time per step (engine + encode + put): {busy * 1e6:.0f} us over {seq} steps")
+    print(f"    in aisd per step (medians of the rounds): engine {e * 1e6:.0f} us,"
+          f" engine + decode + encode + puts {_med(BUSY) * 1e6:.0f} us")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"
           f" p99 {sorted(C)[int(len(C) * 0.99)] * 1e6:.0f}), 64 B, tcp loopback")
     print(f"(d) b's message pattern in plain zenoh (no engine, no codec): {d * 1e6:.0f} us median")
-    print(f"lockstep overhead (b - a): {(b - a) * 1e6:.0f} us = {(b - a) / c:.2f} x ping-pong"
-          f" (per-round ratios {', '.join(f'{x:.2f}' for x in ratios)})   [target <= 1.5x]")
-    print(f"  of which the pattern itself (d - c): {(d - c) * 1e6:.0f} us;"
-          f" our code and the engine's cold start (b - a - d): {(b - a - d) * 1e6:.0f} us")
+    print(f"lockstep overhead (b - engine in b): {(b - e) * 1e6:.0f} us = {(b - e) / c:.2f} x ping-pong"
+          f" (per round {', '.join(f'{x:.2f}' for x in ratios)})   [target <= 1.5x]")
+    print(f"  against the warm engine alone (b - a): {(b - a) * 1e6:.0f} us = {(b - a) / c:.2f} x ping-pong"
+          f" (per round {', '.join(f'{x:.2f}' for x in ratios_a)})")
     print(f"server resident memory (VmRSS): {rss / 1024:.1f} MiB")
 
 

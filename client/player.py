@@ -44,7 +44,18 @@ from ais.client.errors import (
 )
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
-from ais.proto.sim import Clock, Frame, InfoReq, ResetReq, StepReq, TaskState, TimeMode, WorldInfo
+from ais.proto.sim import (
+    Clock,
+    Frame,
+    InfoReq,
+    ResetReq,
+    ServerStats,
+    StatsReq,
+    StepReq,
+    TaskState,
+    TimeMode,
+    WorldInfo,
+)
 from ais.proto.transport import DEFAULT_CONNECT, open_session, session_config
 
 M = TypeVar("M", bound=BaseModel)
@@ -375,6 +386,10 @@ class PlayerClient:
         """The server's world description, asked now (time_s is the server's current time)."""
         self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
         return self._info
+
+    def server_stats(self) -> ServerStats:
+        """The server's counters: steps, commands, requests, refused payloads, step times."""
+        return self.request(self.keys.sim_req("stats"), StatsReq(), ServerStats)
 
     @property
     def lockstep(self) -> bool:

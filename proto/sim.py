@@ -8,6 +8,7 @@ step         StepReq         lockstep only: advance the world one control period
                              Frame whose clock has the same step_id)
 req/info     InfoReq -> WorldInfo     world, mode, period, robots and their devices, task
 req/reset    ResetReq -> Ack          rebuild the world from its file with a seed
+req/stats    StatsReq -> ServerStats  what the server has done and refused since it started
 """
 
 from __future__ import annotations
@@ -126,3 +127,22 @@ class ResetReq(Message):
     """Rebuild the world from its file; a new seed redraws seeded layouts."""
 
     seed: int | None = Field(None, description="None keeps the current seed")
+
+
+@register("sim.stats_req")
+class StatsReq(Message):
+    """Ask for the server's counters."""
+
+
+@register("sim.stats")
+class ServerStats(Message):
+    """What the server has done and refused since it started (across resets)."""
+
+    steps: int = Field(ge=0, description="world steps taken")
+    commands: int = Field(ge=0, description="velocity commands applied")
+    queries: int = Field(ge=0, description="requests answered (this one not counted)")
+    decode_errors: int = Field(ge=0, description="incoming payloads that failed to decode")
+    bad_commands: int = Field(ge=0, description="decoded commands refused (non-finite, unknown device)")
+    ignored_steps: int = Field(ge=0, description="step requests received in real time")
+    step_busy_s: float = Field(ge=0, description="[s] wall time spent stepping and publishing")
+    step_engine_s: float = Field(ge=0, description="[s] of which in the engine (physics, sensors, task)")

@@ -43,7 +43,19 @@ from pydantic import BaseModel
 from ais.proto import Ack, DecodeError, DeviceAddr, Interface, KeyLayout, Pose2d, decode, encode
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, Position2dCmd, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
-from ais.proto.sim import Clock, Frame, InfoReq, ResetReq, RobotInfo, StepReq, TaskInfo, TimeMode, WorldInfo
+from ais.proto.sim import (
+    Clock,
+    Frame,
+    InfoReq,
+    ResetReq,
+    RobotInfo,
+    ServerStats,
+    StatsReq,
+    StepReq,
+    TaskInfo,
+    TimeMode,
+    WorldInfo,
+)
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
 from ais.server.clock import RateLimitedLog, Schedule
 from ais.server.engine import Engine, RobotSlot
@@ -450,6 +462,15 @@ class Node:
             ),
         )
 
+    def _on_stats(self, raw: bytes, key: str) -> ServerStats:
+        decode(raw, StatsReq, key=key)
+        st = self.stats
+        return ServerStats(
+            steps=st.steps, commands=st.commands, queries=st.queries, decode_errors=st.decode_errors,
+            bad_commands=st.bad_commands, ignored_steps=st.ignored_steps,
+            step_busy_s=st.step_busy_s, step_engine_s=st.step_engine_s,
+        )
+
     def _on_info(self, raw: bytes, key: str) -> WorldInfo:
         decode(raw, InfoReq, key=key)  # the request carries nothing, but must be one
         return self.world_info()
@@ -512,6 +533,7 @@ class Node:
             k.sim_frame, congestion_control=block, express=True, allowed_destination=remote))
         queryable(k.sim_req("info"), self._on_info)
         queryable(k.sim_req("reset"), lambda raw, key: self._reset(decode(raw, ResetReq, key=key)))
+        queryable(k.sim_req("stats"), self._on_stats)
         keep(s.liveliness().declare_token(k.server_token))  # last: the server is ready
 
     def _undeclare_and_close(self) -> None:

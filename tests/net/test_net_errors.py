@@ -84,6 +84,10 @@ def test_bad_commands_inside_a_step_request_are_refused_and_the_step_still_runs(
     assert client.seq == seq + 2  # the bad request's step ran, then ours
     assert node.stats.bad_commands == bad + 2 and node.stats.decode_errors == errors + 1
     assert math.hypot(pos.x, pos.y) < 1e-6 and pos.xspeed == 0.0
+    # ... and the server reports them over the wire.
+    stats = client.server_stats()
+    assert (stats.bad_commands, stats.decode_errors, stats.steps) == (bad + 2, errors + 1, node.stats.steps)
+    assert 0.0 < stats.step_engine_s < stats.step_busy_s
 
 
 def test_unknown_robot_lists_the_robots(client):
