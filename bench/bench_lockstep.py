@@ -5,6 +5,8 @@
 (a) Engine.command() + step() + sample() + task_states() in-process: simulated s per wall s.
 (b) aisd in its own process, lockstep over tcp loopback; the client does read() + set_speed
     per step with position2d, sonar and blobfinder proxies: x real time.
+(p) the same with ``aisd serve --cpu N`` (N: the last CPU): the engine thread alone on one CPU,
+    every other thread of both processes off it (``aisc run --cpu`` does this).
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
     z_ping/z_pong do it: the pong echoes in its callback, the ping waits in recv().
 (d) For reference, (b)'s message pattern in plain Zenoh with no engine and no codec: the client
@@ -33,6 +35,7 @@ import zenoh
 
 from ais.client import BlobfinderProxy, PlayerClient, Position2dProxy, SonarProxy
 from ais.client.embedded import EmbeddedServer, free_tcp_port
+from ais.proto.cpus import available_cpus, keep_threads_off, restore_threads
 from ais.proto.position2d import Position2dCmd
 from ais.proto.transport import open_session, session_config
 
@@ -88,10 +91,11 @@ class EngineLoop:
 
 
 class ClosedLoop:
-    """(b) a client in this process, aisd in its own, lockstep over tcp loopback."""
+    """(b) a client in this process, aisd in its own, lockstep over tcp loopback; (p) with ``cpu``."""
 
-    def __init__(self, world: str) -> None:
-        self.server = EmbeddedServer(world, ["pioneer"], lockstep=True, seed=0)
+    def __init__(self, world: str, cpu: int | None = None) -> None:
+        self.cpu, self.cpus = cpu, available_cpus()
+        self.server = EmbeddedServer(world, ["pioneer"], lockstep=True, seed=0, cpu=cpu)
         self.client = PlayerClient(self.server.endpoint, timeout_s=10.0)
         self.pos = Position2dProxy(self.client, robot="pioneer")
         self.sonar = SonarProxy(self.client, robot="pioneer")
@@ -103,6 +107,8 @@ class ClosedLoop:
         """n steps; returns (per-step times, aisd's engine and busy time per step) [s]."""
         client, pos, sonar, blob, per = self.client, self.pos, self.sonar, self.blob, []
         before = client.server_stats()
+        if self.cpu is not None:
+            keep_threads_off(self.cpu, self.cpus)  # this process's threads, for these steps only
         for _ in range(n):
             t0 = time.perf_counter()
             client.read()
@@ -110,6 +116,8 @@ class ClosedLoop:
             pos.set_speed(*_cmd(self.k))
             per.append(time.perf_counter() - t0)
             self.k += 1
+        if self.cpu is not None:
+            restore_threads(self.cpus)
         after = client.server_stats()
         steps = after.steps - before.steps
         return per, (after.step_engine_s - before.step_engine_s) / steps, (after.step_busy_s - before.step_busy_s) / steps
@@ -224,8 +232,10 @@ def main() -> None:
         return
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world};"
           f" {args.rounds} rounds x {args.steps} per part; {os.cpu_count()} cpus")
+    cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
     eng, loop, raw = EngineLoop(args.world), ClosedLoop(args.world), RawZenoh()
-    A, A_idle, B, C, D, E, BUSY, ratios, ratios_a = [], [], [], [], [], [], [], [], []
+    pinned = ClosedLoop(args.world, cpu=cpu) if cpu is not None else None
+    A, A_idle, B, C, D, E, BUSY, P, PE, ratios, ratios_a, ratios_p = ([] for _ in range(12))
     try:
         for r in range(args.rounds):
             a = eng.run(args.steps)
@@ -236,9 +246,16 @@ def main() -> None:
             ratio, ratio_a = (_med(b) - e) / _med(c), (_med(b) - _med(a)) / _med(c)
             ratios.append(ratio)
             ratios_a.append(ratio_a)
-            print(f"  round {r + 1}: a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
-                  f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f} us;"
-                  f"  (b - engine) / c = {ratio:.2f}, (b - a) / c = {ratio_a:.2f}")
+            line = (f"  round {r + 1}: a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
+                    f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f}")
+            if pinned is not None:
+                p, pe, _ = pinned.run(args.steps)
+                ratios_p.append((_med(p) - pe) / _med(c))
+                P += p
+                PE.append(pe)
+                line += f"  p {_med(p) * 1e6:4.0f} (engine {pe * 1e6:4.0f})"
+            print(line + f" us;  (b - engine) / c = {ratio:.2f}"
+                  + (f", (p - engine) / c = {ratios_p[-1]:.2f}" if pinned is not None else ""))
             A += a
             A_idle += a_idle
             B += b
@@ -248,6 +265,8 @@ def main() -> None:
             BUSY.append(busy)
     finally:
         rss = loop.close()
+        if pinned is not None:
+            pinned.close()
         raw.close()
         eng.eng.close()
     period = 0.1
@@ -259,11 +278,18 @@ def main() -> None:
           f" = {period / statistics.fmean(B):6.0f} x real time (median {period / b:.0f} x)   [target >= 400x]")
     print(f"    in aisd per step (medians of the rounds): engine {e * 1e6:.0f} us,"
           f" engine + decode + encode + puts {_med(BUSY) * 1e6:.0f} us")
+    if pinned is not None:
+        p, pe = _med(P), _med(PE)
+        print(f"(p) b with --cpu {cpu}:   {p * 1e6:6.0f} us/step median (mean {statistics.fmean(P) * 1e6:.0f})"
+              f" = {period / statistics.fmean(P):6.0f} x real time (median {period / p:.0f} x); engine in it {pe * 1e6:.0f} us")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"
           f" p99 {sorted(C)[int(len(C) * 0.99)] * 1e6:.0f}), 64 B, tcp loopback")
     print(f"(d) b's message pattern in plain zenoh (no engine, no codec): {d * 1e6:.0f} us median")
     print(f"lockstep overhead (b - engine in b): {(b - e) * 1e6:.0f} us = {(b - e) / c:.2f} x ping-pong"
           f" (per round {', '.join(f'{x:.2f}' for x in ratios)})   [target <= 1.5x]")
+    if pinned is not None:
+        print(f"  with --cpu (p - engine in p): {(p - pe) * 1e6:.0f} us = {(p - pe) / c:.2f} x ping-pong"
+              f" (per round {', '.join(f'{x:.2f}' for x in ratios_p)})")
     print(f"  against the warm engine alone (b - a): {(b - a) * 1e6:.0f} us = {(b - a) / c:.2f} x ping-pong"
           f" (per round {', '.join(f'{x:.2f}' for x in ratios_a)})")
     print(f"server resident memory (VmRSS): {rss / 1024:.1f} MiB")

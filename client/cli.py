@@ -80,6 +80,10 @@ def run(
     timeout: Annotated[float, typer.Option("--timeout", help="(s) bounded wait for the server")] = 10.0,
     progress_every: Annotated[float, typer.Option("--progress-every", help="(s) simulated time between lines")] = 30.0,
     as_json: Annotated[bool, typer.Option("--json", help="print the result as one JSON object on the last line")] = False,
+    cpu: Annotated[
+        Optional[int],
+        typer.Option("--cpu", help="embedded server: its engine thread alone on this CPU, aisc off it (Linux)"),
+    ] = None,
 ) -> None:
     """Run one trial: until the world's task is done or the time limit."""
     from ais.client.controller.profile import resolve_profile
@@ -91,6 +95,8 @@ def run(
         prof = resolve_profile(profile) if profile else None
         if max_time is not None and not max_time > 0:
             raise ValueError(f"--max-time {max_time}: must be > 0")
+        if cpu is not None and connect is not None:
+            raise ValueError("--cpu places the embedded server's threads; with --connect, start aisd with --cpu")
         trial_args = dict(
             genes=seq, profile=prof, profile_overrides=overrides, max_time_s=max_time, seed=seed,
             progress=_say, progress_every_s=progress_every,
@@ -98,7 +104,7 @@ def run(
         if connect is None:
             platform = robot or "pioneer"
             _say(f"starting an embedded lockstep aisd: world {world}, robot {platform}, seed {seed}")
-            result = run_embedded_trial(world, platform, controller.value, timeout_s=timeout, **trial_args)
+            result = run_embedded_trial(world, platform, controller.value, timeout_s=timeout, cpu=cpu, **trial_args)
         else:
             from ais.client.player import PlayerClient
 

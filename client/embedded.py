@@ -26,8 +26,9 @@ def free_tcp_port(host: str = "127.0.0.1") -> int:
 class EmbeddedServer:
     """An aisd child process on a free loopback port; a context manager that stops it.
 
-    ``robots``: platform names or robot .toml paths (one robot each); ``args``: more aisd
-    options (e.g. ``["--name", "a"]``).
+    ``robots``: platform names or robot .toml paths (one robot each); ``cpu``: give the
+    server's engine thread this CPU alone (``aisd serve --cpu``); ``args``: more aisd options
+    (e.g. ``["--name", "a"]``).
     """
 
     def __init__(
@@ -40,6 +41,7 @@ class EmbeddedServer:
         speed: float = 1.0,
         prefix: str = "ais",
         port: int | None = None,
+        cpu: int | None = None,
         args: Sequence[str] = (),
         startup_timeout_s: float = 60.0,
     ) -> None:
@@ -52,6 +54,8 @@ class EmbeddedServer:
         cmd += ["--parent-pid", str(os.getpid())]  # the server stops if this process dies
         if lockstep:
             cmd.append("--lockstep")
+        if cpu is not None:
+            cmd += ["--cpu", str(cpu)]
         cmd += list(args)
         self.command = cmd
         self.log: list[str] = []  # the server's stderr lines

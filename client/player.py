@@ -51,10 +51,10 @@ from ais.proto.sim import (
     ResetReq,
     ServerStats,
     StatsReq,
-    StepReq,
     TaskState,
     TimeMode,
     WorldInfo,
+    step_payload,
 )
 from ais.proto.transport import DEFAULT_CONNECT, open_session, session_config
 
@@ -273,7 +273,7 @@ class PlayerClient:
             self._step_id += 1
             sid = self._step_id
             pending, self._pending = self._pending, {}
-            self._step_pub.put(encode(StepReq(step_id=sid, commands=dict(pending.values()))))
+            self._step_pub.put(step_payload(sid, dict(pending.values())))
             what = f"frame for step request {sid}"
             while True:
                 got = self._poll_frame(self.spin_s) if self.spin_s > 0 else None

@@ -66,6 +66,15 @@ def encode(msg: BaseModel) -> bytes:
     return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": body})
 
 
+def pack(cls: type[BaseModel], body: dict[str, Any]) -> bytes:
+    """The envelope ``encode`` would give a ``cls`` message whose dumped body is ``body``.
+
+    For hot paths that build a body from values already known to be valid (fields in
+    declaration order), skipping the model round trip; tests hold it equal to ``encode``.
+    """
+    return msgpack.packb({"v": SCHEMA_VERSION, "t": _NAMES[cls], "b": body})
+
+
 def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str = "?") -> M:
     """Parse and validate an envelope that must hold a message of type ``expect``.
 

@@ -34,6 +34,10 @@ class DeviceAddr(Message):
     def __str__(self) -> str:
         return f"{self.robot}/{self.interface.value}/{self.index}"
 
+    def __hash__(self) -> int:
+        # Addresses key the per-step dicts; pydantic's generic frozen-model hash costs ~10x this.
+        return hash((self.robot, self.interface, self.index))
+
 
 class Pose2d(Message):
     """A planar pose: x [m], y [m], yaw [rad] (counter-clockwise from +x)."""

@@ -17,7 +17,7 @@ from enum import Enum
 
 from pydantic import Field
 
-from ais.proto.codec import register
+from ais.proto.codec import pack, register
 from ais.proto.common import DeviceAddr, Message, Pose2d
 
 
@@ -79,6 +79,16 @@ class Frame(Message):
         default_factory=dict,
         description="device path '<robot>/<interface>/<index>' -> its data payload of this step",
     )
+
+
+def frame_payload(clock: bytes, data: dict[str, bytes]) -> bytes:
+    """``encode(Frame(clock=clock, data=data))``, without the model round trip (once a step)."""
+    return pack(Frame, {"clock": clock, "data": data})
+
+
+def step_payload(step_id: int, commands: dict[str, bytes]) -> bytes:
+    """``encode(StepReq(step_id=step_id, commands=commands))`` for a step_id >= 1 (once a step)."""
+    return pack(StepReq, {"step_id": step_id, "commands": commands})
 
 
 @register("sim.info_req")

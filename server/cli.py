@@ -69,6 +69,10 @@ def serve(
     config: Annotated[
         Optional[Path], typer.Option("--config", help="Zenoh JSON5 config laid under the options")
     ] = None,
+    cpu: Annotated[
+        Optional[int],
+        typer.Option("--cpu", help="run the engine thread alone on this CPU, every other thread off it (Linux)"),
+    ] = None,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="debug logging")] = False,
     parent_pid: Annotated[
         Optional[int], typer.Option("--parent-pid", help="stop when this process exits (embedded servers)")
@@ -97,6 +101,7 @@ def serve(
             connect=connect or [],
             multicast=multicast,
             config_file=config,
+            cpu=cpu,
         )
     except _USER_ERRORS as exc:
         raise _fail(exc) from None

@@ -18,9 +18,9 @@ with channels against 130-250 us with callbacks.
 Per step the node publishes each device's data, then the Clock tick, then the Frame that
 carries those same payloads in one sample: a client that sees the tick or the frame has that
 step's data. PlayerClient reads frames, so a lockstep step is one sample each way (a StepReq
-carrying the held commands, a Frame back); puts on keys nobody subscribes to cost well under a
-microsecond (bench/bench_lockstep.py). Lockstep advances one period per StepReq; real time
-steps every ``period_s / speed`` seconds on a monotonic schedule.
+carrying the held commands, a Frame back), and the per-device keys and the tick are put only
+while somebody subscribes to them (Zenoh matching status). Lockstep advances one period per
+StepReq; real time steps every ``period_s / speed`` seconds on a monotonic schedule.
 """
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ import zenoh
 from pydantic import BaseModel
 
 from ais.proto import Ack, DecodeError, DeviceAddr, Interface, KeyLayout, Pose2d, decode, encode
+from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, move_this_thread_off, pin_this_thread
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, Position2dCmd, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
 from ais.proto.sim import (
     Clock,
-    Frame,
     InfoReq,
     ResetReq,
     RobotInfo,
@@ -55,6 +55,7 @@ from ais.proto.sim import (
     TaskInfo,
     TimeMode,
     WorldInfo,
+    frame_payload,
 )
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
 from ais.server.clock import RateLimitedLog, Schedule
@@ -81,6 +82,37 @@ def _direct(fn: Callable[[Any], None]) -> zenoh.handlers.Callback:
     between keys: the query's wake-up could land in the inbox behind a command sent after it.
     """
     return zenoh.handlers.Callback(fn, indirect=False)
+
+
+class _Outlet:
+    """A publisher that puts only while some subscriber matches its key.
+
+    PlayerClient reads frames, so most per-device keys and the tick have nobody listening;
+    a put to nobody still costs about 2 us a step in the lockstep loop.
+    """
+
+    __slots__ = ("pub", "path", "matched", "_listener")
+
+    def __init__(self, pub: zenoh.Publisher, path: str = "") -> None:
+        self.pub = pub
+        self.path = path  # the device path that keys this device's data in a Frame
+        self.matched = True  # until the listener below knows better: never drop a sample
+        # Listener first, then the status: a change in between is reported by the listener.
+        self._listener = pub.declare_matching_listener(zenoh.handlers.Callback(self._on_matching, indirect=False))
+        self.matched = bool(pub.matching_status.matching)
+
+    def _on_matching(self, status: zenoh.MatchingStatus) -> None:
+        self.matched = bool(status.matching)
+
+    def put(self, payload: bytes) -> None:
+        """Put ``payload`` if anybody receives it."""
+        if self.matched:
+            self.pub.put(payload)
+
+    def undeclare(self) -> None:
+        """Undeclare the listener and the publisher."""
+        self._listener.undeclare()
+        self.pub.undeclare()
 
 
 @dataclass
@@ -128,6 +160,7 @@ class Node:
         multicast: bool = False,
         config_file: str | Path | None = None,
         express_data: bool = False,
+        cpu: int | None = None,
     ) -> None:
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"speed {speed!r}: the real-time multiple must be a number > 0")
@@ -137,6 +170,8 @@ class Node:
         self.lockstep = bool(lockstep)
         self.speed = float(speed)
         self.seed = int(seed)
+        self.cpu = None if cpu is None else check_cpu(cpu)
+        self._cpus = available_cpus() if cpu is not None else set()  # before anything is pinned
         self.stats = NodeStats()
         self._conf = session_config(
             mode="router",
@@ -157,9 +192,9 @@ class Node:
         self._tick_pending = False
         self._session: zenoh.Session | None = None
         self._decls: list[Any] = []  # undeclared in reverse order at close
-        self._data_pubs: dict[DeviceAddr, zenoh.Publisher] = {}
+        self._data_pubs: dict[DeviceAddr, _Outlet] = {}
         self._cmd_paths: dict[str, DeviceAddr] = {}  # '<robot>/position2d/<i>' -> its address
-        self._clock_pub: zenoh.Publisher | None = None
+        self._clock_pub: _Outlet | None = None
         self._frame_pub: zenoh.Publisher | None = None
         self._badlog = RateLimitedLog(log)
         self._schedule: Schedule | None = None  # real time only
@@ -214,6 +249,11 @@ class Node:
         """Run the world until :meth:`stop`; then stop the robots and close (always)."""
         self.open()
         try:
+            if self.cpu is not None:
+                # The engine thread gets its CPU to itself: Zenoh's threads (started at
+                # open) and every other thread of the process move off it.
+                keep_threads_off(self.cpu, self._cpus)
+                pin_this_thread(self.cpu)
             if self.lockstep:
                 self._serve_loop()
             else:
@@ -293,6 +333,8 @@ class Node:
 
     def _tick_forever(self, sched: Schedule) -> None:
         """Wake the owner thread at each deadline (skipping ticks it has not caught up with)."""
+        if self.cpu is not None:
+            move_this_thread_off(self.cpu, self._cpus)  # started by the pinned thread: leave it its CPU
         while not self._stopping.is_set():
             delay = sched.remaining()
             if delay > 0:
@@ -318,13 +360,15 @@ class Node:
         samples, tasks = eng.sample(), eng.task_states()
         if t0 is not None:
             self.stats.step_engine_s += time.perf_counter() - t0
-        data = {addr: encode(msg) for addr, msg in samples.items() if addr in pubs}
+        data = {}
+        for addr, msg in samples.items():
+            out = pubs.get(addr)
+            if out is not None:
+                payload = data[out.path] = encode(msg)
+                out.put(payload)
         clock = encode(Clock(time_s=eng.time_s, seq=eng.seq, step_id=step_id, tasks=tasks))
-        frame = encode(Frame(clock=clock, data={str(addr): payload for addr, payload in data.items()}))
-        for addr, payload in data.items():
-            pubs[addr].put(payload)
         self._clock_pub.put(clock)  # type: ignore[union-attr]
-        self._frame_pub.put(frame)  # type: ignore[union-attr]  # last: the whole step is out
+        self._frame_pub.put(frame_payload(clock, data))  # type: ignore[union-attr]  # last: the whole step
 
     def _on_step(self, payload: bytes) -> None:
         try:
@@ -517,8 +561,9 @@ class Node:
         self._inbox = keep(s.declare_subscriber(f"{k.prefix}/**", zenoh.handlers.FifoChannel(INBOX_CAPACITY)))
         self._routes = {k.sim_step: (_STEP, None), self._wake_key: (_WAKE, None)}
         for addr in self._engine.devices():
-            self._data_pubs[addr] = keep(s.declare_publisher(
-                k.data(addr), congestion_control=block, express=self._express_data, allowed_destination=remote))
+            self._data_pubs[addr] = keep(_Outlet(s.declare_publisher(
+                k.data(addr), congestion_control=block, express=self._express_data, allowed_destination=remote),
+                path=str(addr)))
             if addr.interface is Interface.POSITION2D:
                 self._routes[k.cmd(addr)] = (_CMD, addr)
                 self._cmd_paths[str(addr)] = addr
@@ -527,8 +572,8 @@ class Node:
             keep(s.liveliness().declare_token(k.device_token(addr)))
         # Per-device data and the tick are not express: they queue in the current batch and
         # the express frame, put last, sends that batch at once (order kept within a priority).
-        self._clock_pub = keep(s.declare_publisher(
-            k.sim_clock, congestion_control=block, express=self._express_data, allowed_destination=remote))
+        self._clock_pub = keep(_Outlet(s.declare_publisher(
+            k.sim_clock, congestion_control=block, express=self._express_data, allowed_destination=remote)))
         self._frame_pub = keep(s.declare_publisher(
             k.sim_frame, congestion_control=block, express=True, allowed_destination=remote))
         queryable(k.sim_req("info"), self._on_info)

@@ -263,25 +263,40 @@ def run_embedded_trial(
     progress: ProgressFn | None = None,
     progress_every_s: float = 30.0,
     timeout_s: float = 30.0,
+    cpu: int | None = None,
 ) -> TrialResult:
-    """Start a lockstep aisd for ``world`` with one ``platform`` robot, run one trial, stop it."""
+    """Start a lockstep aisd for ``world`` with one ``platform`` robot, run one trial, stop it.
+
+    ``cpu``: the server's engine thread runs alone on that CPU and this process's threads
+    stay off it for the trial (Linux; see ``ais.proto.cpus``).
+    """
     from ais.client.embedded import EmbeddedServer
     from ais.client.player import PlayerClient
+    from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, restore_threads
 
     seq = load_genes(genes)  # fail on a bad file before starting a server
-    with EmbeddedServer(world, [platform], lockstep=True, seed=seed) as server:
-        with PlayerClient(server.endpoint, prefix=server.prefix, timeout_s=timeout_s) as client:
-            return run_trial(
-                client,
-                platform,
-                kind,
-                genes=seq,
-                profile=profile,
-                max_time_s=max_time_s,
-                seed=seed,
-                profile_overrides=profile_overrides,
-                params=params,
-                reset=False,
-                progress=progress,
-                progress_every_s=progress_every_s,
-            )
+    cpus = available_cpus() if cpu is not None else set()  # all of them, before any pinning
+    if cpu is not None:
+        check_cpu(cpu)
+    with EmbeddedServer(world, [platform], lockstep=True, seed=seed, cpu=cpu) as server:
+        if cpu is not None:
+            keep_threads_off(cpu, cpus)  # before the session opens: its threads inherit this
+        try:
+            with PlayerClient(server.endpoint, prefix=server.prefix, timeout_s=timeout_s) as client:
+                return run_trial(
+                    client,
+                    platform,
+                    kind,
+                    genes=seq,
+                    profile=profile,
+                    max_time_s=max_time_s,
+                    seed=seed,
+                    profile_overrides=profile_overrides,
+                    params=params,
+                    reset=False,
+                    progress=progress,
+                    progress_every_s=progress_every_s,
+                )
+        finally:
+            if cpu is not None:
+                restore_threads(cpus)

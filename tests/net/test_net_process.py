@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import socket
 import subprocess
 import sys
@@ -13,6 +14,7 @@ from typer.testing import CliRunner
 from ais.client import PlayerClient, Position2dProxy
 from ais.client.embedded import EmbeddedServer
 from ais.drivers.description import builtin_robots
+from ais.proto.cpus import thread_cpus
 from ais.server.cli import app
 from ais.server.world_file import builtin_worlds
 
@@ -47,6 +49,7 @@ def test_server_and_client_in_separate_processes():
         (["--world", "/nonexistent/world.toml"], "/nonexistent/world.toml"),
         (["--world", "W1", "--listen", "tcp127.0.0.1"], "endpoint 'tcp127.0.0.1'"),
         (["--world", "W1", "--config", "/nonexistent/zenoh.json5"], "zenoh config file /nonexistent/zenoh.json5"),
+        (["--world", "W1", "--cpu", "4096"], "--cpu 4096: not a CPU this process may use"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(args, named):
@@ -54,6 +57,24 @@ def test_bad_input_exits_2_with_one_line(args, named):
     assert result.exit_code == 2, result.output
     err = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(err) == 1 and err[0].startswith("aisd: error:") and named in err[0], result.stderr
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs Linux and 2 CPUs")
+def test_cpu_gives_the_engine_thread_its_cpu_alone():
+    cpu = max(os.sched_getaffinity(0))
+    server = EmbeddedServer("W1", ["pioneer"], lockstep=True, cpu=cpu)
+    try:
+        with PlayerClient(server.endpoint, timeout_s=10.0) as client:
+            Position2dProxy(client, robot="pioneer")
+            for _ in range(5):
+                client.read()  # the serving thread has pinned itself before it served these
+            threads = thread_cpus(server.pid)
+        on_it = [name for name, cpus in threads.items() if cpu in cpus]
+        assert len(on_it) == 1 and threads[on_it[0]] == {cpu}, threads  # the engine thread, alone
+        assert len(threads) > 3  # Zenoh's threads, the CLI's main thread: all moved off it
+    finally:
+        assert server.stop() == 0, server.log
 
 
 def test_bad_input_in_a_real_process_has_no_traceback():

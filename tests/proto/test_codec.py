@@ -57,3 +57,15 @@ def test_version_mismatch_reports_the_other_version() -> None:
 def test_unregistered_type_cannot_be_encoded() -> None:
     with pytest.raises(TypeError):
         encode(Pose2d(x=0, y=0, yaw=0))
+
+
+def test_hot_path_packers_give_the_same_bytes_as_encode():
+    from ais.proto.sim import Clock, Frame, StepReq, frame_payload, step_payload
+
+    clock = encode(Clock(time_s=0.2, seq=2, step_id=9))
+    data = {"pioneer/sonar/0": b"\x01\x02", "pioneer/position2d/0": b"\x03"}
+    assert frame_payload(clock, data) == encode(Frame(clock=clock, data=data))
+    assert decode(frame_payload(clock, data), Frame) == Frame(clock=clock, data=data)
+    cmds = {"pioneer/position2d/0": b"\x04"}
+    assert step_payload(9, cmds) == encode(StepReq(step_id=9, commands=cmds))
+    assert step_payload(9, {}) == encode(StepReq(step_id=9))
