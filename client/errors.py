@@ -12,7 +12,7 @@ class ServerNotFound(ClientError, ConnectionError):
 
 
 class ServerTimeout(ClientError, TimeoutError):
-    """A connected server stopped answering (no clock tick or reply within timeout_s)."""
+    """A connected server stopped answering (no frame or reply within timeout_s)."""
 
 
 class ServerLost(ClientError, ConnectionError):

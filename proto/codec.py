@@ -62,7 +62,8 @@ def encode(msg: BaseModel) -> bytes:
         name = _NAMES[type(msg)]
     except KeyError:
         raise TypeError(f"{type(msg).__name__} is not a registered wire message") from None
-    body = msg.model_dump(mode="python" if type(msg) in _BINARY else "json")
+    # What model_dump calls, without its wrapper (every payload of every step comes here).
+    body = msg.__pydantic_serializer__.to_python(msg, mode="python" if type(msg) in _BINARY else "json")
     return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": body})
 
 
@@ -85,7 +86,7 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
         env = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types
         raise DecodeError(key, f"not msgpack ({type(exc).__name__}: {exc})") from None
-    if not isinstance(env, dict) or not {"v", "t", "b"} <= env.keys():
+    if not isinstance(env, dict) or "v" not in env or "t" not in env or "b" not in env:
         raise DecodeError(key, "not an envelope: expected a map with keys v, t, b")
     version = env["v"]
     if version != SCHEMA_VERSION:
@@ -99,7 +100,9 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
     if env["t"] != want:
         raise DecodeError(key, f"expected message type '{want}', got {env['t']!r}")
     try:
-        return expect.model_validate(env["b"])
+        # The model's own validator (what model_validate calls), without the wrapper: this
+        # runs for every payload of every step.
+        return expect.__pydantic_validator__.validate_python(env["b"])
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "(body)"
