@@ -8,6 +8,7 @@ be laid underneath with ``config_file``; the explicit options win.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Literal
 
@@ -50,8 +51,17 @@ def session_config(
     return conf
 
 
+# Zenoh's tokio runtimes, read once per process when the first session opens; a user's own
+# ZENOH_RUNTIME wins. By default the acceptor runtime wakes on every received message beside
+# the rx runtime, so each lockstep step wakes one more thread per side. Handing its work
+# over to rx made the closed-loop step faster in 5 of 6 interleaved A/B runs on a 2-vCPU VM
+# (medians 266-397 against 340-488 us; one run 598 against 531).
+ZENOH_RUNTIME_DEFAULT = "(acc: (handover: rx))"
+
+
 def open_session(conf: zenoh.Config) -> zenoh.Session:
     """Open a session, turning Zenoh's errors into ValueError/ConnectionError with context."""
+    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)
     try:
         return zenoh.open(conf)
     except Exception as exc:
