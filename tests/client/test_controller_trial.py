@@ -85,6 +85,21 @@ def test_cli_embedded_json() -> None:
     assert d["controller"] == "idiotypic" and d["world"] == "W1" and d["time_s"] == pytest.approx(20.0)
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs Linux and 2 CPUs")
+def test_cli_cpu_runs_the_same_trial() -> None:
+    args = ("run", "rl", "--world", "W1", "--max-time", "10", "--seed", "2", "--json")
+    plain = _aisc(*args)
+    pinned = _aisc(*args, "--cpu", str(max(os.sched_getaffinity(0))))
+    assert plain.returncode == 0 and pinned.returncode == 0, (plain.stderr, pinned.stderr)
+    assert json.loads(pinned.stdout.strip().splitlines()[-1]) == json.loads(plain.stdout.strip().splitlines()[-1])
+
+
+def test_cli_cpu_with_connect_is_refused() -> None:
+    p = _aisc("run", "rl", "--connect", "tcp/127.0.0.1:1", "--cpu", "0")
+    assert p.returncode == 2 and "--cpu places the embedded server's threads" in p.stderr, p.stderr
+
+
 def test_cli_bad_gene_file(tmp_path: Path) -> None:
     bad = tmp_path / "g.txt"
     bad.write_text("0 2 537 80 51 2 37 76 50\n1 9 537 80 51 2 37 76 50\n")
