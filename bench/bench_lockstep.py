@@ -271,9 +271,9 @@ def main() -> None:
         eng.eng.close()
     period = 0.1
     a, b, c, d, e = _med(A), _med(B), _med(C), _med(D), _med(E)
-    print(f"(a) engine alone:     {a * 1e6:6.0f} us/step median (mean {statistics.fmean(A) * 1e6:.0f})"
-          f" = {period / statistics.fmean(A):6.0f} x real time;"
-          f" with 0.5 ms idle between steps {_med(A_idle) * 1e6:.0f} us (cold caches, as in the loop)")
+    print(f"(a) engine alone:     {a * 1e6:6.0f} us/step median = {period / a:.0f} x real time"
+          f" (mean {statistics.fmean(A) * 1e6:.0f} us = {period / statistics.fmean(A):.0f} x, run between the"
+          f" other parts); with 0.5 ms idle between steps {_med(A_idle) * 1e6:.0f} us (cold caches, as in the loop)")
     print(f"(b) closed loop tcp:  {b * 1e6:6.0f} us/step median (mean {statistics.fmean(B) * 1e6:.0f})"
           f" = {period / statistics.fmean(B):6.0f} x real time (median {period / b:.0f} x)   [target >= 400x]")
     print(f"    in aisd per step (medians of the rounds): engine {e * 1e6:.0f} us,"
