@@ -33,6 +33,7 @@ import secrets
 import threading
 import time
 from collections.abc import Callable, Sequence
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -508,12 +509,7 @@ class Node:
 
     def _on_stats(self, raw: bytes, key: str) -> ServerStats:
         decode(raw, StatsReq, key=key)
-        st = self.stats
-        return ServerStats(
-            steps=st.steps, commands=st.commands, queries=st.queries, decode_errors=st.decode_errors,
-            bad_commands=st.bad_commands, ignored_steps=st.ignored_steps,
-            step_busy_s=st.step_busy_s, step_engine_s=st.step_engine_s,
-        )
+        return ServerStats(**dataclasses.asdict(self.stats))  # the wire form of NodeStats
 
     def _on_info(self, raw: bytes, key: str) -> WorldInfo:
         decode(raw, InfoReq, key=key)  # the request carries nothing, but must be one

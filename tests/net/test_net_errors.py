@@ -155,26 +155,31 @@ def test_schema_mismatch_on_world_info():
         fake.close()
 
 
+def _read_while_publishing(fake: "_FakeServer", client: PlayerClient, frame: bytes) -> list[BaseException]:
+    """Run client.read() on a thread while ``fake`` publishes ``frame``; what read() raised."""
+    errors: list[BaseException] = []
+
+    def read() -> None:
+        try:
+            client.read()
+        except BaseException as exc:
+            errors.append(exc)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    while reader.is_alive():  # until the reader gives up
+        fake.session.put(fake.keys.sim_frame, frame)
+        reader.join(timeout=0.05)
+    return errors
+
+
 def test_schema_mismatch_on_data():
     fake = _FakeServer(info_version=SCHEMA_VERSION)
     try:
         with PlayerClient(fake.endpoint, timeout_s=5.0) as client:
-            errors: list[BaseException] = []
-
-            def read() -> None:
-                try:
-                    client.read()
-                except BaseException as exc:
-                    errors.append(exc)
-
-            reader = threading.Thread(target=read)
-            reader.start()
-            # Publish frames until the reader gives up: it must raise SchemaMismatch, not time out.
             frame = _other_version(Frame(clock=encode(Clock(time_s=0.1, seq=1))))
-            while reader.is_alive():
-                fake.session.put(fake.keys.sim_frame, frame)
-                reader.join(timeout=0.05)
-            assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors
+            errors = _read_while_publishing(fake, client, frame)
+            assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors  # not a timeout
     finally:
         fake.close()
 
@@ -185,21 +190,9 @@ def test_schema_mismatch_inside_a_frame():
     try:
         with PlayerClient(fake.endpoint, timeout_s=5.0) as client:
             client.subscribe(DeviceAddr(robot="pioneer", interface=Interface.SONAR, index=0), SonarData)
-            errors: list[BaseException] = []
-
-            def read() -> None:
-                try:
-                    client.read()
-                except BaseException as exc:
-                    errors.append(exc)
-
-            reader = threading.Thread(target=read)
-            reader.start()
             old_sonar = _other_version(SonarData(stamp=Stamp(time_s=0.1, seq=1), ranges=[1.0] * 16))
             frame = encode(Frame(clock=encode(Clock(time_s=0.1, seq=1)), data={"pioneer/sonar/0": old_sonar}))
-            while reader.is_alive():
-                fake.session.put(fake.keys.sim_frame, frame)
-                reader.join(timeout=0.05)
+            errors = _read_while_publishing(fake, client, frame)
             assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors
             assert errors[0].server_version == SCHEMA_VERSION + 98
     finally:
