@@ -178,7 +178,7 @@ class PlayerClient:
         """A frame and its clock, or None (counted) if either does not decode."""
         try:
             frame = decode(payload, Frame, key=self.keys.sim_frame)
-            return decode(frame.clock, Clock, key=self.keys.sim_clock), frame
+            return decode(frame.clock, Clock, key=f"{self.keys.sim_frame} (its clock)"), frame
         except DecodeError as exc:
             self._bad(exc)
             return None
@@ -244,7 +244,7 @@ class PlayerClient:
             if want is not None:
                 key, msg_type = want
                 try:
-                    view[key] = decode(payload, msg_type, key=key)
+                    view[key] = decode(payload, msg_type, key=f"{self.keys.sim_frame} (data of {path})")
                 except DecodeError as exc:
                     self._bad(exc)
         self._clock = clock
