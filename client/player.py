@@ -92,7 +92,8 @@ class PlayerClient:
         self.timeout_s = float(timeout_s)
         self.endpoints = [connect] if isinstance(connect, str) else list(connect)
         self._where = ", ".join(self.endpoints)
-        self._wanted: dict[str, tuple[str, type[BaseModel]]] = {}  # device path -> (data key, type)
+        # device path -> (data key, type, where a bad payload is said to be)
+        self._wanted: dict[str, tuple[str, type[BaseModel], str]] = {}
         self._view: dict[str, BaseModel] = {}  # data key -> what proxies read, set by read()/reset()
         self._clock: Clock | None = None  # the clock of that frame
         self._server_up = threading.Event()
@@ -242,9 +243,9 @@ class PlayerClient:
         for path, payload in newest.items():
             want = wanted.get(path)
             if want is not None:
-                key, msg_type = want
+                key, msg_type, where = want
                 try:
-                    view[key] = decode(payload, msg_type, key=f"{self.keys.sim_frame} (data of {path})")
+                    view[key] = decode(payload, msg_type, key=where)
                 except DecodeError as exc:
                     self._bad(exc)
         self._clock = clock
@@ -252,7 +253,8 @@ class PlayerClient:
     def subscribe(self, addr: DeviceAddr, msg_type: type[BaseModel]) -> str:
         """Keep the newest ``msg_type`` data of ``addr`` from each frame; returns its data key."""
         key = self.keys.data(addr)
-        self._wanted.setdefault(str(addr), (key, msg_type))
+        path = str(addr)
+        self._wanted.setdefault(path, (key, msg_type, f"{self.keys.sim_frame} (data of {path})"))
         return key
 
     def latest(self, key: str) -> BaseModel | None:
