@@ -236,9 +236,12 @@ class PlayerClient:
     def _adopt(self, clock: Clock, frames: Sequence[Frame]) -> None:
         """Make ``clock`` and the newest data of each wanted device in ``frames`` (oldest
         first) the proxies' view; a device a frame does not carry keeps its last value."""
-        newest: dict[str, bytes] = {}
-        for frame in frames:
-            newest.update(frame.data)
+        if len(frames) == 1:
+            newest = frames[0].data  # lockstep, and real time at pace: nothing to merge
+        else:
+            newest = {}
+            for frame in frames:
+                newest.update(frame.data)
         view, wanted = self._view, self._wanted
         for path, payload in newest.items():
             want = wanted.get(path)

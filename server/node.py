@@ -194,7 +194,7 @@ class Node:
         self._session: zenoh.Session | None = None
         self._decls: list[Any] = []  # undeclared in reverse order at close
         self._data_pubs: dict[DeviceAddr, _Outlet] = {}
-        self._cmd_paths: dict[str, DeviceAddr] = {}  # '<robot>/position2d/<i>' -> its address
+        self._cmd_paths: dict[str, tuple[DeviceAddr, str]] = {}  # '<robot>/position2d/<i>' -> (address, cmd key)
         self._clock_pub: _Outlet | None = None
         self._frame_pub: zenoh.Publisher | None = None
         self._badlog = RateLimitedLog(log)
@@ -298,12 +298,13 @@ class Node:
                     sample = try_recv()
             if sample is None:
                 sample = recv()
-            route = routes.get(str(sample.key_expr))
+            key = str(sample.key_expr)
+            route = routes.get(key)
             if route is None:
                 continue  # a key under the prefix that is not ours to serve
             kind, addr = route
             if kind is _CMD:
-                self._on_cmd(addr, sample.payload.to_bytes())  # type: ignore[arg-type]
+                self._on_cmd(addr, sample.payload.to_bytes(), key)  # type: ignore[arg-type]
             elif kind is _STEP:
                 if lockstep:
                     self._on_step(sample.payload.to_bytes())
@@ -378,8 +379,8 @@ class Node:
             self._bad(exc)
             return
         for path, payload in req.commands.items():
-            addr = self._cmd_paths.get(path)
-            if addr is None:
+            target = self._cmd_paths.get(path)
+            if target is None:
                 self.stats.bad_commands += 1
                 known = ", ".join(self._cmd_paths) or "none"
                 self._badlog.warning(
@@ -387,11 +388,10 @@ class Node:
                     f" no such device takes commands (these do: {known})"
                 )
                 continue
-            self._on_cmd(addr, payload)
+            self._on_cmd(target[0], payload, target[1])
         self._step(req.step_id)
 
-    def _on_cmd(self, addr: DeviceAddr, payload: bytes) -> None:
-        key = self.keys.cmd(addr)
+    def _on_cmd(self, addr: DeviceAddr, payload: bytes, key: str) -> None:
         try:
             cmd = decode(payload, Position2dCmd, key=key)
         except DecodeError as exc:
@@ -562,7 +562,7 @@ class Node:
                 path=str(addr)))
             if addr.interface is Interface.POSITION2D:
                 self._routes[k.cmd(addr)] = (_CMD, addr)
-                self._cmd_paths[str(addr)] = addr
+                self._cmd_paths[str(addr)] = (addr, k.cmd(addr))
             for name, handler in self._device_handlers(addr).items():
                 queryable(k.req(addr, name), handler)
             keep(s.liveliness().declare_token(k.device_token(addr)))
