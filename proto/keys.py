@@ -6,7 +6,7 @@
 ``<prefix>/sim/clock``                           one tick per world step (after that step's data)
 ``<prefix>/sim/frame``                           one per world step: its tick and all its data
 ``<prefix>/sim/step``                            lockstep: a client asks for one period
-``<prefix>/sim/req/<n>``                         world requests (info, reset)
+``<prefix>/sim/req/<n>``                         world requests (info, reset, stats)
 Liveliness tokens: ``<prefix>/@dev/<robot>/<interface>/<index>`` per device and
 ``<prefix>/@server`` per server, so a client can list what is offered.
 """
