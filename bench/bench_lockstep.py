@@ -282,6 +282,11 @@ def main() -> None:
         p, pe = _med(P), _med(PE)
         print(f"(p) b with --cpu {cpu}:   {p * 1e6:6.0f} us/step median (mean {statistics.fmean(P) * 1e6:.0f})"
               f" = {period / statistics.fmean(P):6.0f} x real time (median {period / p:.0f} x); engine in it {pe * 1e6:.0f} us")
+    for name, xs in (("b", B), ("p", P)):
+        if xs:
+            srt = sorted(xs)
+            pct = "  ".join(f"p{q} {srt[min(len(srt) - 1, int(len(srt) * q / 100))] * 1e6:.0f}" for q in (10, 50, 90, 99))
+            print(f"    ({name}) step spread over {len(srt)} steps [us]: {pct}  max {srt[-1] * 1e6:.0f}")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"
           f" p99 {sorted(C)[int(len(C) * 0.99)] * 1e6:.0f}), 64 B, tcp loopback")
     print(f"(d) b's message pattern in plain zenoh (no engine, no codec): {d * 1e6:.0f} us median")
