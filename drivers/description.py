@@ -12,9 +12,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ais.proto.tomlfile import first_error, read_toml
+from ais.proto.tomlfile import load_model
 
 
 class _Spec(BaseModel):
@@ -177,11 +177,7 @@ class RobotFileError(ValueError):
 
 def load_robot(path: str | Path) -> RobotDescription:
     """Read and validate a robot description TOML file."""
-    data = read_toml(path, RobotFileError, "robot")
-    try:
-        return RobotDescription.model_validate(data)
-    except ValidationError as exc:
-        raise RobotFileError(f"{Path(path)}: {first_error(exc)}") from None
+    return load_model(path, RobotDescription, RobotFileError, "robot")
 
 
 def builtin_robots() -> dict[str, Path]:

@@ -40,26 +40,21 @@ def _threads() -> list[int]:
         return [threading.get_native_id()]
 
 
+def restore_threads(cpus: set[int]) -> None:
+    """Let every thread of this process run on ``cpus`` (again)."""
+    for tid in _threads():
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except OSError:
+            pass  # the thread ended meanwhile
+
+
 def keep_threads_off(cpu: int, cpus: set[int]) -> None:
     """Move every thread of this process onto ``cpus`` minus ``cpu``.
 
     Threads started later inherit the mask of the thread that starts them.
     """
-    allowed = set(cpus) - {cpu}
-    for tid in _threads():
-        try:
-            os.sched_setaffinity(tid, allowed)
-        except OSError:
-            pass  # the thread ended meanwhile
-
-
-def restore_threads(cpus: set[int]) -> None:
-    """Let every thread of this process run on ``cpus`` again."""
-    for tid in _threads():
-        try:
-            os.sched_setaffinity(tid, cpus)
-        except OSError:
-            pass
+    restore_threads(set(cpus) - {cpu})
 
 
 def move_this_thread_off(cpu: int, cpus: set[int]) -> None:

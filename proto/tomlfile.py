@@ -8,9 +8,11 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
+
+M = TypeVar("M", bound=BaseModel)
 
 
 def read_toml(path: str | Path, error: type[ValueError], what: str) -> dict[str, Any]:
@@ -33,3 +35,12 @@ def first_error(exc: ValidationError) -> str:
     first = exc.errors()[0]
     where = ".".join(str(p) for p in first["loc"]) or "(top level)"
     return f"field '{where}': {first['msg']}"
+
+
+def load_model(path: str | Path, model: type[M], error: type[ValueError], what: str) -> M:
+    """Read ``path`` and validate it as ``model``; raises ``error`` naming the file and field."""
+    data = read_toml(path, error, what)
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise error(f"{Path(path)}: {first_error(exc)}") from None

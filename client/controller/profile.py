@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ais.proto.tomlfile import first_error, read_toml
+from ais.proto.tomlfile import first_error, load_model
 
 PSI_RAD = 0.00683  # the paper's e-puck speed unit [rad]
 EPUCK_WHEEL_RADIUS_M = 0.0205  # r_e (Table 2)
@@ -125,11 +125,7 @@ class ProfileError(ValueError):
 
 def load_profile(path: str | Path) -> RobotProfile:
     """Read and validate a profile TOML file; ProfileError names the file and field."""
-    data = read_toml(path, ProfileError, "profile")
-    try:
-        return RobotProfile.model_validate(data)
-    except ValidationError as exc:
-        raise ProfileError(f"{Path(path)}: {first_error(exc)}") from None
+    return load_model(path, RobotProfile, ProfileError, "profile")
 
 
 def builtin_profiles() -> dict[str, RobotProfile]:
