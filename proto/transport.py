@@ -54,8 +54,9 @@ def session_config(
 # Zenoh's tokio runtimes, read once per process when the first session opens; a user's own
 # ZENOH_RUNTIME wins. By default the acceptor runtime wakes on every received message beside
 # the rx runtime, so each lockstep step wakes one more thread per side. Handing its work
-# over to rx made the closed-loop step faster in 5 of 6 interleaved A/B runs on a 2-vCPU VM
-# (medians 266-397 against 340-488 us; one run 598 against 531).
+# over to rx made the closed-loop step faster in 6 of 7 interleaved A/B runs on a 2-vCPU VM
+# (medians 266-397 against 322-488 us; one run 598 against 531), measured with
+# python bench/bench_lockstep_ab.py 'old=ZENOH_RUNTIME:(rx: (worker_threads: 2))' new=-
 ZENOH_RUNTIME_DEFAULT = "(acc: (handover: rx))"
 
 
