@@ -284,9 +284,9 @@ class Node:
         # Lockstep: poll for a while before blocking. A blocking wait lets the vCPU idle and
         # the next step then runs on cold caches; measured on 2 cores, polling 1 ms halves
         # the closed-loop step (bench/bench_lockstep.py). Yielding between polls lets the
-        # network threads and a polling client run here too (A/B with a polling client:
-        # 431 against 659 us a step, medians of 4 interleaved rounds). Real time has nothing
-        # to gain.
+        # network threads and a polling client run here too (a development A/B, not kept
+        # as a switch: 431 against 659 us a step, medians of 4 interleaved rounds). Real
+        # time has nothing to gain.
         spin_s = LOCKSTEP_SPIN_S if lockstep else 0.0
         clock, yield_cpu = time.perf_counter, os.sched_yield
         while not self._stopping.is_set():
