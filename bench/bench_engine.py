@@ -5,7 +5,8 @@
 Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 (the world file when
 ais.server.world_file is installed, else a synthetic room maze) at a 0.1 s control period,
 driving a simple sonar wander. Case 2: the e-puck (8 IR, 52 x 39 camera) in the e-puck maze
-E, IR wander. For each: engine.step() + engine.sample() together, and a breakdown over the
+E, IR wander. For each: engine.step() + engine.sample_bodies() together (the data as aisd packs
+it; the wander reads the validated models outside the timing), and a breakdown over the
 same trajectory (physics = engine.step(), rangers, camera render, blobfinder, odometry
 message). Reported over the whole run and from the median step (robust to other load on the
 machine). Target: >= 2000x real time for step + sample.
@@ -21,7 +22,8 @@ import time
 import numpy as np
 
 from ais.drivers.description import resolve_robot
-from ais.proto.common import Interface, Stamp
+from ais.proto.codec import pack
+from ais.proto.common import Interface
 from ais.proto.position2d import Position2dCmd, Position2dData
 from ais.server.engine import DEFAULT_PHYSICS_DT_S, Engine, RobotSlot
 from ais.server.layout import SEG_MARKER, SEG_WALL, Layout
@@ -125,9 +127,9 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
     for k in range(steps):
         t0 = pc()
         eng.step()
-        data = eng.sample()
+        eng.sample_bodies()  # what aisd packs onto the wire
         per_step[k] = pc() - t0
-        cmd = wander(data, "r")
+        cmd = wander(eng.sample(), "r")  # the controller's models, validated from those bodies
         cmds.append(cmd)
         eng.command("r", cmd)
     out["step+sample"] = float(per_step.sum())
@@ -148,18 +150,18 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
         t0 = pc()
         eng.step()
         t1 = pc()
-        stamp = Stamp(time_s=eng.time_s, seq=eng.seq)
+        stamp = {"time_s": eng.time_s, "seq": eng.seq}
         pose = np.array(r.body.true_pose())
         t2 = pc()
-        r.rangers.sample(pose, eng.scene, r._sense_rng, r.owner, stamp)
+        r.rangers.sample_bodies(pose, eng.scene, r._sense_rng, r.owner, stamp)
         t3 = pc()
         img = r.camera.render(pose, eng.scene, r.owner)
         t4 = pc()
-        r.camera.finder.find(img, r.camera.depth)
+        r.camera.finder.find_bodies(img, r.camera.depth)
         t5 = pc()
         b = r.body
-        Position2dData(stamp=stamp, px=b.odom_x, py=b.odom_y, pa=b.odom_a, vx=b.enc_v, vy=0.0, va=b.enc_w,
-                       stall=b.stall)
+        pack(Position2dData, {"stamp": stamp, "px": b.odom_x, "py": b.odom_y, "pa": b.odom_a, "vx": b.enc_v,
+                              "vy": 0.0, "va": b.enc_w, "stall": b.stall})
         t6 = pc()
         times[k] = (t1 - t0, t3 - t2, t4 - t3, t5 - t4, t6 - t5)
         eng.command("r", cmds[k])

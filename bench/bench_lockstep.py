@@ -2,7 +2,8 @@
 
     python bench/bench_lockstep.py [--rounds 5] [--steps 400] [--world W2]
 
-(a) Engine.command() + step() + sample() + task_states() in-process: simulated s per wall s.
+(a) Engine.command() + step() + sample_bodies() + task_bodies() in-process (the node's engine
+    work per step): simulated s per wall s.
 (b) aisd in its own process, lockstep over tcp loopback; the client does read() + set_speed
     per step with position2d, sonar and blobfinder proxies: x real time.
 (p) the same with ``aisd serve --cpu N`` (N: the last CPU): the engine thread alone on one CPU,
@@ -84,8 +85,8 @@ class EngineLoop:
             t0 = time.perf_counter()
             eng.command("pioneer", Position2dCmd(vx=vx, va=va))
             eng.step()
-            eng.sample()
-            eng.task_states()
+            eng.sample_bodies()
+            eng.task_bodies()
             per.append(time.perf_counter() - t0)
         return per
 

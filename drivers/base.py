@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ais.proto.codec import Body, dump
 from ais.proto.common import DeviceAddr, Pose2d, Stamp
 from ais.proto.position2d import Position2dCmd
 
@@ -68,6 +69,15 @@ class RobotDriver(ABC):
     @abstractmethod
     def sample(self, stamp: Stamp) -> dict[DeviceAddr, "BaseModel"]:
         """Data of every device now, stamped with ``stamp``."""
+
+    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type["BaseModel"], Body]]:
+        """:meth:`sample` as dumped bodies with their message types: what the server packs.
+
+        This default dumps :meth:`sample`'s models. A driver may build the bodies directly
+        (the sim driver does: it saves a model round trip per device and step); then its
+        ``sample()`` should validate these same bodies, so the two cannot differ.
+        """
+        return {addr: (type(msg), dump(msg)) for addr, msg in self.sample(stamp).items()}
 
     def before_physics(self, dt_s: float) -> None:
         """Simulated drivers: set body velocities for the next physics step."""

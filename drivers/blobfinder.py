@@ -17,6 +17,7 @@ from numba import njit
 
 from ais.drivers.description import ColorClass
 from ais.proto.blobfinder import Blob
+from ais.proto.codec import Body, from_body
 
 _GROUP = 8  # classes per uint8 bit image
 
@@ -94,6 +95,10 @@ class BlobFinder:
         depth_per_column: optional (W,) distance [m] per column; a blob's range is the value
         at its centroid column (0 = unknown), else 0.
         """
+        return [from_body(Blob, b) for b in self.find_bodies(image_rgb, depth_per_column)]
+
+    def find_bodies(self, image_rgb: np.ndarray, depth_per_column: np.ndarray | None = None) -> list[Body]:
+        """:meth:`find`'s blobs as dumped ``Blob`` bodies (what a BlobfinderData body holds)."""
         if not isinstance(image_rgb, np.ndarray) or image_rgb.dtype != np.uint8:
             raise TypeError(f"find_blobs image: expected a uint8 numpy array, got {type(image_rgb).__name__}"
                             f" {getattr(image_rgb, 'dtype', '')}")
@@ -105,7 +110,7 @@ class BlobFinder:
         if (h, w) != self._shape:
             self._buffers(h, w)
         flat = image_rgb.reshape(-1)  # a view when the image is contiguous
-        blobs: list[Blob] = []
+        blobs: list[Body] = []
         for g, (l0, l1, l2) in enumerate(self._luts):
             if not _classify(flat, l0, l1, l2, w, self._bits, self._counts, self._box):
                 continue
@@ -120,10 +125,10 @@ class BlobFinder:
                 np.bitwise_and(self._bits2d[r0:r1 + 1, c0:c1 + 1], np.uint8(1 << j), out=mask)
                 n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=self._ltype)
                 self._add(blobs, g * _GROUP + j, n, stats, cents, c0, r0, w, h, depth_per_column)
-        blobs.sort(key=lambda b: (-b.area, b.id, b.x))
+        blobs.sort(key=lambda b: (-b["area"], b["id"], b["x"]))
         return blobs
 
-    def _add(self, blobs: list[Blob], cls_id: int, n: int, stats: np.ndarray, cents: np.ndarray,
+    def _add(self, blobs: list[Body], cls_id: int, n: int, stats: np.ndarray, cents: np.ndarray,
              c0: int, r0: int, w: int, h: int, depth: np.ndarray | None) -> None:
         color = self.classes[cls_id].rgb
         st = stats.tolist()
@@ -138,9 +143,10 @@ class BlobFinder:
             x = min(max(int(ce[i][0] + c0 + 0.5), 0), w - 1)
             y = min(max(int(ce[i][1] + r0 + 0.5), 0), h - 1)
             rng = float(depth[x]) if depth is not None else 0.0
-            blobs.append(Blob(id=cls_id, color=color, area=area, x=x, y=y, left=left,
-                              right=left + bw - 1, top=top, bottom=top + bh - 1,
-                              range=rng if rng > 0.0 else 0.0))
+            # Blob's fields in declaration order (tests hold this equal to a dumped Blob).
+            blobs.append({"id": cls_id, "color": color, "area": area, "x": x, "y": y, "left": left,
+                          "right": left + bw - 1, "top": top, "bottom": top + bh - 1,
+                          "range": rng if rng > 0.0 else 0.0})
 
 
 _CACHE: dict[tuple[tuple[ColorClass, ...], int], BlobFinder] = {}

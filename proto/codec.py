@@ -21,6 +21,9 @@ _BINARY: set[type[BaseModel]] = set()  # bodies with raw bytes: dumped as Python
 
 M = TypeVar("M", bound=BaseModel)
 
+Body = dict[str, Any]
+"""A message's dumped body: what ``encode`` packs, the model's fields in declaration order."""
+
 
 class DecodeError(ValueError):
     """A payload that is not a valid message: names the key, and the field where known."""
@@ -63,11 +66,20 @@ def encode(msg: BaseModel) -> bytes:
     except KeyError:
         raise TypeError(f"{type(msg).__name__} is not a registered wire message") from None
     # What model_dump calls, without its wrapper (every payload of every step comes here).
-    body = msg.__pydantic_serializer__.to_python(msg, mode="python" if type(msg) in _BINARY else "json")
-    return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": body})
+    return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": dump(msg)})
 
 
-def pack(cls: type[BaseModel], body: dict[str, Any]) -> bytes:
+def dump(msg: BaseModel) -> Body:
+    """The body ``encode`` packs for ``msg`` (JSON-compatible, or Python for binary messages)."""
+    return msg.__pydantic_serializer__.to_python(msg, mode="python" if type(msg) in _BINARY else "json")
+
+
+def from_body(cls: type[M], body: Body) -> M:
+    """The ``cls`` message of a dumped body, validated (``ValidationError`` if it is not one)."""
+    return cls.__pydantic_validator__.validate_python(body)
+
+
+def pack(cls: type[BaseModel], body: Body) -> bytes:
     """The envelope ``encode`` would give a ``cls`` message whose dumped body is ``body``.
 
     For hot paths that build a body from values already known to be valid (fields in

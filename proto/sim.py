@@ -17,7 +17,7 @@ from enum import Enum
 
 from pydantic import Field
 
-from ais.proto.codec import pack, register
+from ais.proto.codec import Body, pack, register
 from ais.proto.common import DeviceAddr, Message, Pose2d
 
 
@@ -84,6 +84,11 @@ class Frame(Message):
 def frame_payload(clock: bytes, data: dict[str, bytes]) -> bytes:
     """``encode(Frame(clock=clock, data=data))``, without the model round trip (once a step)."""
     return pack(Frame, {"clock": clock, "data": data})
+
+
+def clock_payload(time_s: float, seq: int, step_id: int, tasks: dict[str, Body]) -> bytes:
+    """``encode(Clock(...))`` from TaskState bodies, without the model round trip (once a step)."""
+    return pack(Clock, {"time_s": time_s, "seq": seq, "step_id": step_id, "tasks": tasks})
 
 
 def step_payload(step_id: int, commands: dict[str, bytes]) -> bytes:

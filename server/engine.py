@@ -33,7 +33,8 @@ from ais.drivers.description import RobotDescription
 from ais.drivers.sim import scene as scene_mod
 from ais.drivers.sim.body import COLL_ROBOT, COLL_WORLD
 from ais.drivers.sim.scene import Scene
-from ais.proto.common import DeviceAddr, Pose2d, Stamp
+from ais.proto.codec import Body, from_body
+from ais.proto.common import DeviceAddr, Stamp
 from ais.proto.keys import check_robot_name
 from ais.proto.position2d import Position2dCmd
 from ais.proto.sim import TaskState
@@ -146,7 +147,9 @@ class Engine:
         for other in (COLL_WORLD, COLL_ROBOT):
             self.space.on_collision(COLL_ROBOT, other, begin=self._on_begin, separate=self._on_separate)
         self._sample_seq = -1
-        self._sample: dict[DeviceAddr, BaseModel] = {}
+        self._sample: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+        self._models_seq = -1
+        self._models: dict[DeviceAddr, BaseModel] = {}
         self._update_tasks()
 
     def _add_walls(self, layout: Layout) -> None:
@@ -236,26 +239,40 @@ class Engine:
             return math.hypot(point[0] - x, point[1] - y)
         return max(0.0, min(s.point_query(point).distance for s in shapes))
 
-    def sample(self) -> dict[DeviceAddr, BaseModel]:
-        """Data of every device, stamped with this step; computed once per step."""
+    def sample_bodies(self) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
+        """Data of every device as dumped bodies with their message types, stamped with
+        this step; computed once per step (what the server packs onto the wire)."""
         if self._sample_seq != self.seq:
             stamp = Stamp(time_s=self.time_s, seq=self.seq)
-            out: dict[DeviceAddr, BaseModel] = {}
+            out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
             for r in self.robots.values():
-                out.update(r.sample(stamp))
+                out.update(r.sample_bodies(stamp))
             self._sample = out
             self._sample_seq = self.seq
         return dict(self._sample)
 
-    def task_states(self) -> dict[str, TaskState]:
-        """Per robot: task progress, contacts, path length and true pose."""
+    def sample(self) -> dict[DeviceAddr, BaseModel]:
+        """Data of every device, stamped with this step: :meth:`sample_bodies` validated
+        (once per step)."""
+        if self._models_seq != self.seq:
+            self._models = {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies().items()}
+            self._models_seq = self.seq
+        return dict(self._models)
+
+    def task_bodies(self) -> dict[str, Body]:
+        """Per robot: task progress, contacts, path length and true pose, as TaskState bodies."""
         out = {}
         for name, r in self.robots.items():
             t = self._tasks[name]
             x, y, a = r.true_pose() if r.steps_with_world else (0.0, 0.0, 0.0)
-            out[name] = TaskState(complete=t.complete, complete_time_s=t.complete_time_s, contacts=t.contacts,
-                                  distance_m=t.distance_m, pose=Pose2d(x=x, y=y, yaw=a))
+            # TaskState's fields in declaration order (tests hold this equal to the dump).
+            out[name] = {"complete": t.complete, "complete_time_s": t.complete_time_s, "contacts": t.contacts,
+                         "distance_m": t.distance_m, "pose": {"x": x, "y": y, "yaw": a}}
         return out
+
+    def task_states(self) -> dict[str, TaskState]:
+        """Per robot: task progress, contacts, path length and true pose."""
+        return {name: from_body(TaskState, body) for name, body in self.task_bodies().items()}
 
     def close(self) -> None:
         """Release every robot and the physics space."""

@@ -42,11 +42,11 @@ import zenoh
 from pydantic import BaseModel
 
 from ais.proto import Ack, DecodeError, DeviceAddr, Interface, KeyLayout, Pose2d, decode, encode
+from ais.proto.codec import pack
 from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, move_this_thread_off, pin_this_thread
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, Position2dCmd, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
 from ais.proto.sim import (
-    Clock,
     InfoReq,
     ResetReq,
     RobotInfo,
@@ -56,6 +56,7 @@ from ais.proto.sim import (
     TaskInfo,
     TimeMode,
     WorldInfo,
+    clock_payload,
     frame_payload,
 )
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
@@ -359,16 +360,18 @@ class Node:
     def _publish(self, step_id: int, t0: float | None = None) -> None:
         eng = self._engine
         pubs = self._data_pubs
-        samples, tasks = eng.sample(), eng.task_states()
+        # Bodies, packed without a model round trip: the engine's own values (the sim
+        # driver's are tested equal to the models' dumps), validated by whoever decodes them.
+        bodies, tasks = eng.sample_bodies(), eng.task_bodies()
         if t0 is not None:
             self.stats.step_engine_s += time.perf_counter() - t0
         data = {}
-        for addr, msg in samples.items():
+        for addr, (cls, body) in bodies.items():
             out = pubs.get(addr)
             if out is not None:
-                payload = data[out.path] = encode(msg)
+                payload = data[out.path] = pack(cls, body)
                 out.put(payload)
-        clock = encode(Clock(time_s=eng.time_s, seq=eng.seq, step_id=step_id, tasks=tasks))
+        clock = clock_payload(eng.time_s, eng.seq, step_id, tasks)
         self._clock_pub.put(clock)  # type: ignore[union-attr]
         self._frame_pub.put(frame_payload(clock, data))  # type: ignore[union-attr]  # last: the whole step
 

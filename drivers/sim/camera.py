@@ -19,6 +19,7 @@ from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import CameraSpec
 from ais.drivers.sim import raycast as rc
 from ais.proto.blobfinder import BlobfinderData
+from ais.proto.codec import Body, from_body
 from ais.proto.common import DeviceAddr, Interface, Stamp
 
 
@@ -71,6 +72,10 @@ class SimCamera:
 
     def sample(self, pose: np.ndarray, scene, owner: int, stamp: Stamp) -> BlobfinderData:
         """Render and run the blobfinder on the image."""
+        return from_body(BlobfinderData, self.sample_body(pose, scene, owner, {"time_s": stamp.time_s, "seq": stamp.seq}))
+
+    def sample_body(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Body:
+        """:meth:`sample` as a dumped BlobfinderData body (``stamp`` a dumped Stamp)."""
         img = self.render(pose, scene, owner)
-        blobs = self.finder.find(img, self.depth)
-        return BlobfinderData(stamp=stamp, width=self.spec.width_px, height=self.spec.height_px, blobs=blobs)
+        blobs = self.finder.find_bodies(img, self.depth)
+        return {"stamp": stamp, "width": self.spec.width_px, "height": self.spec.height_px, "blobs": blobs}

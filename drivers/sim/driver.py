@@ -22,7 +22,9 @@ from ais.drivers.description import RobotDescription
 from ais.drivers.sim.body import DiffDriveBody, normalize_angle, outline_of
 from ais.drivers.sim.camera import SimCamera
 from ais.drivers.sim.rangers import RangerSet
+from ais.proto.codec import Body, from_body
 from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.blobfinder import BlobfinderData
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData, Position2dGeom
 
 SKIN_FRACTION = 0.5  # sensor skin: half the body's bounding radius ...
@@ -145,18 +147,23 @@ class SimRobot(RobotDriver):
         return None if self.camera is None else self.camera.depth
 
     def sample(self, stamp: Stamp) -> dict[DeviceAddr, BaseModel]:
-        """Odometry, range arrays and blobs now."""
+        """Odometry, range arrays and blobs now (the bodies of :meth:`sample_bodies`, validated)."""
+        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
+
+    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
+        """Odometry, range arrays and blobs now, as dumped bodies with their message types."""
         b = self.body
         pose = self._pose
         pose[0], pose[1], pose[2] = b.pose_raw  # after the last substep
-        out: dict[DeviceAddr, BaseModel] = {
-            self.pos_addr: Position2dData(
-                stamp=stamp, px=b.odom_x, py=b.odom_y, pa=b.odom_a, vx=b.enc_v, vy=0.0, va=b.enc_w, stall=b.stall
-            )
+        st = {"time_s": stamp.time_s, "seq": stamp.seq}
+        # Position2dData's fields in declaration order (tests hold this equal to the dump).
+        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {
+            self.pos_addr: (Position2dData, {"stamp": st, "px": b.odom_x, "py": b.odom_y, "pa": b.odom_a,
+                                             "vx": b.enc_v, "vy": 0.0, "va": b.enc_w, "stall": b.stall})
         }
-        out.update(self.rangers.sample(pose, self._scene, self._sense_rng, self.owner, stamp))
+        out.update(self.rangers.sample_bodies(pose, self._scene, self._sense_rng, self.owner, st))
         if self.camera is not None:
-            out[self.camera.addr] = self.camera.sample(pose, self._scene, self.owner, stamp)
+            out[self.camera.addr] = (BlobfinderData, self.camera.sample_body(pose, self._scene, self.owner, st))
         return out
 
     def close(self) -> None:

@@ -21,6 +21,7 @@ import numpy as np
 
 from ais.drivers.description import RangerSpec
 from ais.drivers.sim import raycast as rc
+from ais.proto.codec import Body, from_body
 from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
 from ais.proto.ir import IrData
 from ais.proto.ranger import RangerGeom
@@ -110,6 +111,12 @@ class RangerSet:
     def sample(self, pose: np.ndarray, scene, rng: np.random.Generator, owner: int,
                stamp: Stamp) -> dict[DeviceAddr, SonarData | IrData]:
         """Cast, apply the sensor models, and build one message per array."""
+        bodies = self.sample_bodies(pose, scene, rng, owner, {"time_s": stamp.time_s, "seq": stamp.seq})
+        return {addr: from_body(cls, body) for addr, (cls, body) in bodies.items()}
+
+    def sample_bodies(self, pose: np.ndarray, scene, rng: np.random.Generator, owner: int,
+                      stamp: Body) -> dict[DeviceAddr, tuple[type[SonarData] | type[IrData], Body]]:
+        """:meth:`sample` as dumped bodies with their message types (``stamp`` a dumped Stamp)."""
         if not self.arrays:
             return {}
         # Normals are drawn for many samples at a time (one rng call instead of one per
@@ -122,10 +129,11 @@ class RangerSet:
         rc.cast_rangers(pose, self.rays, noise, scene.seg, scene.n_total, float(owner), self.skin_m,
                         self.params, self.table, self.ranges, self.raw, self._work)
         ranges = self.ranges.tolist()
-        out: dict[DeviceAddr, SonarData | IrData] = {}
+        out: dict[DeviceAddr, tuple[type[SonarData] | type[IrData], Body]] = {}
         for a in self.arrays:
             if a.is_sonar:
-                out[a.addr] = SonarData(stamp=stamp, ranges=ranges[a.lo:a.hi])
+                out[a.addr] = (SonarData, {"stamp": stamp, "ranges": ranges[a.lo:a.hi]})
             else:
-                out[a.addr] = IrData(stamp=stamp, ranges=ranges[a.lo:a.hi], raw=self.raw[a.lo:a.hi].tolist())
+                out[a.addr] = (IrData, {"stamp": stamp, "ranges": ranges[a.lo:a.hi],
+                                        "raw": self.raw[a.lo:a.hi].tolist()})
         return out

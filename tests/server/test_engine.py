@@ -152,3 +152,59 @@ def test_close_removes_the_bodies() -> None:
     n = len(eng.space.bodies)
     eng.close()
     assert len(eng.space.bodies) < n and eng.robots == {}
+
+
+@pytest.mark.parametrize("world, platform, sees_blobs", [("W2", "pioneer", True), ("E", "epuck", True),
+                                                         ("W4", "pioneer", False)])
+def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform: str, sees_blobs: bool) -> None:
+    # The server packs the engine's bodies without building models; a body whose field
+    # order, names or types (an int where the model has a float, a numpy scalar) differ
+    # from the model's dump gives other bytes than encode() and fails here.
+    from ais.proto import encode
+    from ais.proto.codec import pack
+    from ais.proto.position2d import MotorState
+    from ais.proto.sim import Clock, clock_payload
+    from ais.server.world_build import build_layout
+    from ais.server.world_file import load_world
+
+    eng = Engine(build_layout(load_world(world), 3), [RobotSlot("r", resolve_robot(platform))], seed=3)
+    seen = {"blobs": 0, "complete_none": 0}
+    cmds = [Position2dCmd(vx=0.3, va=0.0)] * 60 + [Position2dCmd(vx=0.0, va=1.0)] * 20 + [
+        Position2dCmd(vx=0.2, va=0.0, state=MotorState.OFF)] * 5 + [Position2dCmd(vx=-0.1, va=-0.4)] * 30
+    for k, cmd in enumerate(cmds):
+        eng.command("r", cmd)
+        eng.step()
+        bodies, models = eng.sample_bodies(), eng.sample()
+        assert set(bodies) == set(models) == set(eng.devices())
+        for addr, (cls, body) in bodies.items():
+            assert type(models[addr]) is cls
+            assert pack(cls, body) == encode(models[addr]), f"step {k}, {addr}"
+            seen["blobs"] += len(body.get("blobs", ()))
+        tasks = eng.task_bodies()
+        assert clock_payload(eng.time_s, eng.seq, k + 1, tasks) == encode(
+            Clock(time_s=eng.time_s, seq=eng.seq, step_id=k + 1, tasks=eng.task_states()))
+        seen["complete_none"] += tasks["r"]["complete_time_s"] is None
+    assert (seen["blobs"] > 0) is sees_blobs and seen["complete_none"] == len(cmds)
+
+
+def test_a_driver_with_models_only_gets_bodies_from_its_models() -> None:
+    # A hardware driver need only implement sample(); the server packs the dumped models.
+    from ais.drivers.base import RobotDriver
+    from ais.proto import encode
+    from ais.proto.codec import pack
+    from ais.proto.common import Stamp
+    from ais.proto.position2d import Position2dData
+
+    addr = DeviceAddr(robot="hw", interface=Interface.POSITION2D, index=0)
+
+    class ModelsOnly(RobotDriver):
+        devices = [addr]
+        geom = command = set_motor_power = set_odometry = None  # type: ignore[assignment]
+
+        def sample(self, stamp: Stamp) -> dict:
+            return {addr: Position2dData(stamp=stamp, px=1, py=2.5, pa=0.1, vx=0, va=0.2, stall=False)}
+
+    stamp = Stamp(time_s=1.5, seq=15)
+    ((got, (cls, body)),) = ModelsOnly().sample_bodies(stamp).items()
+    assert got == addr and cls is Position2dData
+    assert pack(cls, body) == encode(ModelsOnly().sample(stamp)[addr])
