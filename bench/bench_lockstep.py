@@ -16,7 +16,10 @@
     clock tick that nobody subscribes to, then the frame.
 
 The parts run interleaved in rounds (this 2-vCPU VM's speed drifts with other load), and the
-ratios are taken per round. The lockstep overhead is the step round trip minus the engine
+ratios are taken per round. Each part runs in its own process, as a user's ``aisc run`` does,
+and only one runs at a time: a client process that also hosted the other parts' sessions and
+engine, running them between its rounds, took 341 against 265 us a step (interleaved, ten
+rounds each). The lockstep overhead is the step round trip minus the engine
 time of those same steps, as aisd measured it (``sim/req/stats``); the engine is slower there
 than alone in (a) because the loop waits between steps (cold caches), so (b - a) is printed
 too. Also the server's own time per step and its resident memory (VmRSS).
@@ -25,6 +28,7 @@ too. Also the server's own time per step and its resident memory (VmRSS).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import statistics
@@ -36,7 +40,7 @@ import zenoh
 
 from ais.client import BlobfinderProxy, PlayerClient, Position2dProxy, SonarProxy
 from ais.client.embedded import EmbeddedServer, free_tcp_port
-from ais.proto.cpus import available_cpus, keep_threads_off, restore_threads
+from ais.proto.cpus import available_cpus, keep_threads_off
 from ais.proto.position2d import Position2dCmd
 from ais.proto.transport import open_session, session_config
 
@@ -102,14 +106,14 @@ class ClosedLoop:
         self.sonar = SonarProxy(self.client, robot="pioneer")
         self.blob = BlobfinderProxy(self.client, robot="pioneer")
         self.k = 0
+        if cpu is not None:
+            keep_threads_off(cpu, self.cpus)  # as aisc run --cpu does, for this whole process
         self.run(50)
 
     def run(self, n: int) -> tuple[list[float], float, float]:
         """n steps; returns (per-step times, aisd's engine and busy time per step) [s]."""
         client, pos, sonar, blob, per = self.client, self.pos, self.sonar, self.blob, []
         before = client.server_stats()
-        if self.cpu is not None:
-            keep_threads_off(self.cpu, self.cpus)  # this process's threads, for these steps only
         for _ in range(n):
             t0 = time.perf_counter()
             client.read()
@@ -117,8 +121,6 @@ class ClosedLoop:
             pos.set_speed(*_cmd(self.k))
             per.append(time.perf_counter() - t0)
             self.k += 1
-        if self.cpu is not None:
-            restore_threads(self.cpus)
         after = client.server_stats()
         steps = after.steps - before.steps
         return per, (after.step_engine_s - before.step_engine_s) / steps, (after.step_busy_s - before.step_busy_s) / steps
@@ -220,6 +222,64 @@ def _med(xs: list[float]) -> float:
     return statistics.median(xs)
 
 
+PARTS = ("engine", "loop", "pinned", "raw")
+
+
+def part_child(kind: str, world: str, steps: int, cpu: int | None) -> None:
+    """One part in this process: a JSON line of results per 'go' line on stdin."""
+    if kind == "engine":
+        eng = EngineLoop(world)
+        run = lambda: {"a": eng.run(steps), "a_idle": eng.run(steps // 4, idle_s=0.0005)}  # noqa: E731
+        close = lambda: eng.eng.close() or {}  # noqa: E731
+    elif kind in ("loop", "pinned"):
+        loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None)
+
+        def run() -> dict:
+            per, e, busy = loop.run(steps)
+            return {"per": per, "engine": e, "busy": busy}
+
+        close = lambda: {"rss_kib": loop.close()}  # noqa: E731
+    else:
+        raw = RawZenoh()
+        run = lambda: {"c": raw.ping_pong(steps), "d": raw.pattern(steps)}  # noqa: E731
+        close = lambda: raw.close() or {}  # noqa: E731
+    print("ready", flush=True)
+    try:
+        for line in sys.stdin:
+            if line.strip() != "go":
+                break
+            print(json.dumps(run()), flush=True)
+    finally:
+        print(json.dumps(close()), flush=True)
+
+
+class Part:
+    """A part running in its own process (see :func:`part_child`)."""
+
+    def __init__(self, kind: str, world: str, steps: int, cpu: int | None) -> None:
+        cmd = [sys.executable, __file__, "--part", kind, "--world", world, "--steps", str(steps)]
+        if cpu is not None:
+            cmd += ["--cpu", str(cpu)]
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self.proc.stdout.readline().strip() != "ready":  # type: ignore[union-attr]
+            raise RuntimeError(f"bench part {kind!r} did not start")
+
+    def _say(self, line: str) -> dict:
+        self.proc.stdin.write(line + "\n")  # type: ignore[union-attr]
+        self.proc.stdin.flush()  # type: ignore[union-attr]
+        return json.loads(self.proc.stdout.readline())  # type: ignore[union-attr]
+
+    def run(self) -> dict:
+        """One round of this part."""
+        return self._say("go")
+
+    def close(self) -> dict:
+        """Stop the part; returns what it reports at the end."""
+        out = self._say("stop")
+        self.proc.wait(timeout=60)
+        return out
+
+
 def main() -> None:
     """Run (a)-(d) interleaved and print the comparison."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -227,30 +287,37 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=400, help="steps (and pings) per part per round")
     ap.add_argument("--world", default="W2")
     ap.add_argument("--far-end", metavar="ENDPOINT", help=argparse.SUPPRESS)
+    ap.add_argument("--part", choices=PARTS, help=argparse.SUPPRESS)
+    ap.add_argument("--cpu", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.far_end:
         far_end(args.far_end)
         return
+    if args.part:
+        part_child(args.part, args.world, args.steps, args.cpu)
+        return
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world};"
           f" {args.rounds} rounds x {args.steps} per part; {os.cpu_count()} cpus")
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
-    eng, loop, raw = EngineLoop(args.world), ClosedLoop(args.world), RawZenoh()
-    pinned = ClosedLoop(args.world, cpu=cpu) if cpu is not None else None
+    eng, loop, raw = (Part(kind, args.world, args.steps, None) for kind in ("engine", "loop", "raw"))
+    pinned = Part("pinned", args.world, args.steps, cpu) if cpu is not None else None
     A, A_idle, B, C, D, E, BUSY, P, PE, ratios, ratios_a, ratios_p = ([] for _ in range(12))
     try:
         for r in range(args.rounds):
-            a = eng.run(args.steps)
-            a_idle = eng.run(args.steps // 4, idle_s=0.0005)
-            b, e, busy = loop.run(args.steps)
-            c = raw.ping_pong(args.steps)
-            d = raw.pattern(args.steps)
+            got = eng.run()
+            a, a_idle = got["a"], got["a_idle"]
+            got = loop.run()
+            b, e, busy = got["per"], got["engine"], got["busy"]
+            got = raw.run()
+            c, d = got["c"], got["d"]
             ratio, ratio_a = (_med(b) - e) / _med(c), (_med(b) - _med(a)) / _med(c)
             ratios.append(ratio)
             ratios_a.append(ratio_a)
             line = (f"  round {r + 1}: a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
                     f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f}")
             if pinned is not None:
-                p, pe, _ = pinned.run(args.steps)
+                got = pinned.run()
+                p, pe = got["per"], got["engine"]
                 ratios_p.append((_med(p) - pe) / _med(c))
                 P += p
                 PE.append(pe)
@@ -265,11 +332,11 @@ def main() -> None:
             E.append(e)
             BUSY.append(busy)
     finally:
-        rss = loop.close()
+        rss = loop.close()["rss_kib"]
         if pinned is not None:
             pinned.close()
         raw.close()
-        eng.eng.close()
+        eng.close()
     period = 0.1
     a, b, c, d, e = _med(A), _med(B), _med(C), _med(D), _med(E)
     print(f"(a) engine alone:     {a * 1e6:6.0f} us/step median = {period / a:.0f} x real time"
