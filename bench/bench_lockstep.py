@@ -218,6 +218,22 @@ class RawZenoh:
             self.proc.kill()
 
 
+def cpu_reference(n: int = 30) -> float:
+    """[s] median time of a fixed pure-Python loop: how fast this machine runs right now.
+
+    Printed per round beside the parts: on a shared VM it moves by up to 2x from one second
+    to the next, and the parts move with it.
+    """
+    per = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        acc = 0
+        for i in range(20000):
+            acc += i * i
+        per.append(time.perf_counter() - t0)
+    return statistics.median(per)
+
+
 def _med(xs: list[float]) -> float:
     return statistics.median(xs)
 
@@ -301,9 +317,11 @@ def main() -> None:
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
     eng, loop, raw = (Part(kind, args.world, args.steps, None) for kind in ("engine", "loop", "raw"))
     pinned = Part("pinned", args.world, args.steps, cpu) if cpu is not None else None
-    A, A_idle, B, C, D, E, BUSY, P, PE, ratios, ratios_a, ratios_p = ([] for _ in range(12))
+    A, A_idle, B, C, D, E, BUSY, P, PE, REF, ratios, ratios_a, ratios_p = ([] for _ in range(13))
     try:
         for r in range(args.rounds):
+            ref = cpu_reference()
+            REF.append(ref)
             got = eng.run()
             a, a_idle = got["a"], got["a_idle"]
             got = loop.run()
@@ -313,7 +331,7 @@ def main() -> None:
             ratio, ratio_a = (_med(b) - e) / _med(c), (_med(b) - _med(a)) / _med(c)
             ratios.append(ratio)
             ratios_a.append(ratio_a)
-            line = (f"  round {r + 1}: a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
+            line = (f"  round {r + 1}: ref {ref * 1e3:.2f} ms  a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
                     f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f}")
             if pinned is not None:
                 got = pinned.run()
@@ -366,6 +384,7 @@ def main() -> None:
     print(f"  against the warm engine alone (b - a): {(b - a) * 1e6:.0f} us = {(b - a) / c:.2f} x ping-pong"
           f" (per round {', '.join(f'{x:.2f}' for x in ratios_a)})")
     print(f"server resident memory (VmRSS): {rss / 1024:.1f} MiB")
+    print(f"machine speed (ref, a fixed Python loop, per round): {min(REF) * 1e3:.2f}-{max(REF) * 1e3:.2f} ms")
 
 
 if __name__ == "__main__":
