@@ -1,11 +1,13 @@
 """Lockstep benchmark: engine alone, closed loop over tcp, and raw Zenoh round trips, side by side.
 
-    python bench/bench_lockstep.py [--rounds 5] [--steps 400] [--world W2]
+    python bench/bench_lockstep.py [--rounds 5] [--steps 400] [--trial-s 900] [--world W2]
 
 (a) Engine.command() + step() + sample_bodies() + task_bodies() in-process (the node's engine
     work per step): simulated s per wall s.
 (b) aisd in its own process, lockstep over tcp loopback; the client does read() + set_speed
-    per step with position2d, sonar and blobfinder proxies: x real time.
+    per step with position2d, sonar and blobfinder proxies. Each round is one whole trial of
+    ``--trial-s`` simulated seconds (the paper's 900 s limit: 9000 steps), and "x real time"
+    is that trial's simulated time over its wall time, as a user running a trial sees it.
 (p) the same with ``aisd serve --cpu N`` (N: the last CPU): the engine thread alone on one CPU,
     every other thread of both processes off it (``aisc run --cpu`` does this).
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
@@ -19,11 +21,14 @@ The parts run interleaved in rounds (this 2-vCPU VM's speed drifts with other lo
 ratios are taken per round. Each part runs in its own process, as a user's ``aisc run`` does,
 and only one runs at a time: a client process that also hosted the other parts' sessions and
 engine, running them between its rounds, took 341 against 265 us a step (interleaved, ten
-rounds each). The lockstep overhead is the step round trip minus the engine
-time of those same steps, as aisd measured it (``sim/req/stats``); the engine is slower there
-than alone in (a) because the loop waits between steps (cold caches), so (b - a) is printed
-too. Also the server's own time per step and its resident memory (VmRSS).
+rounds each). Why whole trials: after the loop has waited (as it does while the other parts
+run) its first few hundred steps are slower, so rounds of 400 steps gave a p90 step of
+400-680 us where whole trials give 280-500. The lockstep overhead is the median step minus
+the engine time of those same steps, as aisd measured it (``sim/req/stats``), over the
+ping-pong of the same round. Also the server's own time per step and its resident memory
+(VmRSS), and a machine-speed reference per round.
 """
+
 
 from __future__ import annotations
 
@@ -110,10 +115,12 @@ class ClosedLoop:
             keep_threads_off(cpu, self.cpus)  # as aisc run --cpu does, for this whole process
         self.run(50)
 
-    def run(self, n: int) -> tuple[list[float], float, float]:
-        """n steps; returns (per-step times, aisd's engine and busy time per step) [s]."""
+    def run(self, n: int) -> tuple[list[float], float, float, float]:
+        """n steps; returns (per-step times, wall time of all n, aisd's engine and busy time
+        per step) [s]."""
         client, pos, sonar, blob, per = self.client, self.pos, self.sonar, self.blob, []
         before = client.server_stats()
+        start = time.perf_counter()
         for _ in range(n):
             t0 = time.perf_counter()
             client.read()
@@ -121,9 +128,11 @@ class ClosedLoop:
             pos.set_speed(*_cmd(self.k))
             per.append(time.perf_counter() - t0)
             self.k += 1
+        wall = time.perf_counter() - start
         after = client.server_stats()
         steps = after.steps - before.steps
-        return per, (after.step_engine_s - before.step_engine_s) / steps, (after.step_busy_s - before.step_busy_s) / steps
+        return (per, wall, (after.step_engine_s - before.step_engine_s) / steps,
+                (after.step_busy_s - before.step_busy_s) / steps)
 
     def close(self) -> float:
         """Stop; returns the server's VmRSS [KiB]."""
@@ -251,8 +260,8 @@ def part_child(kind: str, world: str, steps: int, cpu: int | None) -> None:
         loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None)
 
         def run() -> dict:
-            per, e, busy = loop.run(steps)
-            return {"per": per, "engine": e, "busy": busy}
+            per, wall, e, busy = loop.run(steps)
+            return {"per": per, "wall": wall, "engine": e, "busy": busy, "period": loop.client.period_s}
 
         close = lambda: {"rss_kib": loop.close()}  # noqa: E731
     else:
@@ -296,11 +305,19 @@ class Part:
         return out
 
 
+def _spread(xs: list[float]) -> str:
+    srt = sorted(xs)
+    pct = "  ".join(f"p{q} {srt[min(len(srt) - 1, int(len(srt) * q / 100))] * 1e6:.0f}" for q in (10, 50, 90, 99))
+    return f"{pct}  max {srt[-1] * 1e6:.0f}"
+
+
 def main() -> None:
-    """Run (a)-(d) interleaved and print the comparison."""
+    """Run (a)-(d) and (p) interleaved and print the comparison."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--steps", type=int, default=400, help="steps (and pings) per part per round")
+    ap.add_argument("--steps", type=int, default=400, help="steps of (a) and pings of (c), (d) per round")
+    ap.add_argument("--trial-s", type=float, default=900.0,
+                    help="[s] simulated time of the (b) and (p) trial each round (the paper's 900 s limit)")
     ap.add_argument("--world", default="W2")
     ap.add_argument("--far-end", metavar="ENDPOINT", help=argparse.SUPPRESS)
     ap.add_argument("--part", choices=PARTS, help=argparse.SUPPRESS)
@@ -312,79 +329,70 @@ def main() -> None:
     if args.part:
         part_child(args.part, args.world, args.steps, args.cpu)
         return
-    print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world};"
-          f" {args.rounds} rounds x {args.steps} per part; {os.cpu_count()} cpus")
+    trial_steps = max(1, int(round(args.trial_s / 0.1)))
+    print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world}; {args.rounds} rounds of"
+          f" (a) {args.steps} steps, (b) and (p) a {args.trial_s:g} s trial ({trial_steps} steps), (c) and (d)"
+          f" {args.steps} round trips; {os.cpu_count()} cpus")
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
-    eng, loop, raw = (Part(kind, args.world, args.steps, None) for kind in ("engine", "loop", "raw"))
-    pinned = Part("pinned", args.world, args.steps, cpu) if cpu is not None else None
-    A, A_idle, B, C, D, E, BUSY, P, PE, REF, ratios, ratios_a, ratios_p = ([] for _ in range(13))
+    eng, raw = Part("engine", args.world, args.steps, None), Part("raw", args.world, args.steps, None)
+    loop = Part("loop", args.world, trial_steps, None)
+    pinned = Part("pinned", args.world, trial_steps, cpu) if cpu is not None else None
+    rows: list[dict] = []
     try:
         for r in range(args.rounds):
-            ref = cpu_reference()
-            REF.append(ref)
-            got = eng.run()
-            a, a_idle = got["a"], got["a_idle"]
+            row = {"ref": cpu_reference(), **eng.run()}
             got = loop.run()
-            b, e, busy = got["per"], got["engine"], got["busy"]
-            got = raw.run()
-            c, d = got["c"], got["d"]
-            ratio, ratio_a = (_med(b) - e) / _med(c), (_med(b) - _med(a)) / _med(c)
-            ratios.append(ratio)
-            ratios_a.append(ratio_a)
-            line = (f"  round {r + 1}: ref {ref * 1e3:.2f} ms  a {_med(a) * 1e6:4.0f}  b {_med(b) * 1e6:4.0f} (engine in it {e * 1e6:4.0f},"
-                    f" aisd busy {busy * 1e6:4.0f})  c {_med(c) * 1e6:4.0f}  d {_med(d) * 1e6:4.0f}")
+            row.update(b=got["per"], b_wall=got["wall"], b_eng=got["engine"], b_busy=got["busy"], period=got["period"])
+            row.update(raw.run())
             if pinned is not None:
                 got = pinned.run()
-                p, pe = got["per"], got["engine"]
-                ratios_p.append((_med(p) - pe) / _med(c))
-                P += p
-                PE.append(pe)
-                line += f"  p {_med(p) * 1e6:4.0f} (engine {pe * 1e6:4.0f})"
-            print(line + f" us;  (b - engine) / c = {ratio:.2f}"
-                  + (f", (p - engine) / c = {ratios_p[-1]:.2f}" if pinned is not None else ""))
-            A += a
-            A_idle += a_idle
-            B += b
-            C += c
-            D += d
-            E.append(e)
-            BUSY.append(busy)
+                row.update(p=got["per"], p_wall=got["wall"], p_eng=got["engine"])
+            rows.append(row)
+            line = (f"  round {r + 1}: ref {row['ref'] * 1e3:.2f} ms  a {_med(row['a']) * 1e6:3.0f}"
+                    f"  b {len(row['b']) * row['period'] / row['b_wall']:4.0f} x (median step {_med(row['b']) * 1e6:3.0f},"
+                    f" engine {row['b_eng'] * 1e6:3.0f})")
+            if pinned is not None:
+                line += (f"  p {len(row['p']) * row['period'] / row['p_wall']:4.0f} x (median step"
+                         f" {_med(row['p']) * 1e6:3.0f}, engine {row['p_eng'] * 1e6:3.0f})")
+            line += f"  c {_med(row['c']) * 1e6:3.0f}  d {_med(row['d']) * 1e6:3.0f} us"
+            print(line, flush=True)
     finally:
         rss = loop.close()["rss_kib"]
         if pinned is not None:
             pinned.close()
         raw.close()
         eng.close()
-    period = 0.1
-    a, b, c, d, e = _med(A), _med(B), _med(C), _med(D), _med(E)
+    period = rows[0]["period"]
+    A = [x for row in rows for x in row["a"]]
+    C = [x for row in rows for x in row["c"]]
+    a, c = _med(A), _med(C)
     print(f"(a) engine alone:     {a * 1e6:6.0f} us/step median = {period / a:.0f} x real time"
-          f" (mean {statistics.fmean(A) * 1e6:.0f} us = {period / statistics.fmean(A):.0f} x, run between the"
-          f" other parts); with 0.5 ms idle between steps {_med(A_idle) * 1e6:.0f} us (cold caches, as in the loop)")
-    print(f"(b) closed loop tcp:  {b * 1e6:6.0f} us/step median (mean {statistics.fmean(B) * 1e6:.0f})"
-          f" = {period / statistics.fmean(B):6.0f} x real time (median {period / b:.0f} x)   [target >= 400x]")
-    print(f"    in aisd per step (medians of the rounds): engine {e * 1e6:.0f} us,"
-          f" engine + decode + encode + puts {_med(BUSY) * 1e6:.0f} us")
-    if pinned is not None:
-        p, pe = _med(P), _med(PE)
-        print(f"(p) b with --cpu {cpu}:   {p * 1e6:6.0f} us/step median (mean {statistics.fmean(P) * 1e6:.0f})"
-              f" = {period / statistics.fmean(P):6.0f} x real time (median {period / p:.0f} x); engine in it {pe * 1e6:.0f} us")
-    for name, xs in (("b", B), ("p", P)):
-        if xs:
-            srt = sorted(xs)
-            pct = "  ".join(f"p{q} {srt[min(len(srt) - 1, int(len(srt) * q / 100))] * 1e6:.0f}" for q in (10, 50, 90, 99))
-            print(f"    ({name}) step spread over {len(srt)} steps [us]: {pct}  max {srt[-1] * 1e6:.0f}")
+          f" (mean {statistics.fmean(A) * 1e6:.0f} us = {period / statistics.fmean(A):.0f} x, run between the other"
+          f" parts); with 0.5 ms idle between steps {_med([x for row in rows for x in row['a_idle']]) * 1e6:.0f} us"
+          " (cold caches, as in the loop)")
+    for name, label in (("b", "(b) closed loop tcp:"), ("p", f"(p) b with --cpu {cpu}:")):
+        if name not in rows[0]:
+            continue
+        xs = [len(row[name]) * period / row[f"{name}_wall"] for row in rows]
+        steps = [x for row in rows for x in row[name]]
+        eng_s = _med([row[f"{name}_eng"] for row in rows])
+        over = [(_med(row[name]) - row[f"{name}_eng"]) / _med(row["c"]) for row in rows]
+        print(f"{label:22s} a {args.trial_s:g} s trial in {_med([row[f'{name}_wall'] for row in rows]):.2f} s wall ="
+              f" {_med(xs):.0f} x real time (median of rounds; rounds {', '.join(f'{x:.0f}' for x in xs)})"
+              + ("   [target >= 400x]" if name == "b" else ""))
+        print(f"    median step {_med(steps) * 1e6:.0f} us ({period / _med(steps):.0f} x), engine in it {eng_s * 1e6:.0f} us;"
+              f" step spread over {len(steps)} steps [us]: {_spread(steps)}")
+        print(f"    lockstep overhead (median step - engine) / ping-pong: {_med(over):.2f} x"
+              f" (rounds {', '.join(f'{x:.2f}' for x in over)})" + ("   [target <= 1.5x]" if name == "b" else ""))
+    print(f"    in aisd per (b) step (medians of the rounds): engine {_med([row['b_eng'] for row in rows]) * 1e6:.0f} us,"
+          f" engine + decode + encode + puts {_med([row['b_busy'] for row in rows]) * 1e6:.0f} us")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"
           f" p99 {sorted(C)[int(len(C) * 0.99)] * 1e6:.0f}), 64 B, tcp loopback")
-    print(f"(d) b's message pattern in plain zenoh (no engine, no codec): {d * 1e6:.0f} us median")
-    print(f"lockstep overhead (b - engine in b): {(b - e) * 1e6:.0f} us = {(b - e) / c:.2f} x ping-pong"
-          f" (per round {', '.join(f'{x:.2f}' for x in ratios)})   [target <= 1.5x]")
-    if pinned is not None:
-        print(f"  with --cpu (p - engine in p): {(p - pe) * 1e6:.0f} us = {(p - pe) / c:.2f} x ping-pong"
-              f" (per round {', '.join(f'{x:.2f}' for x in ratios_p)})")
-    print(f"  against the warm engine alone (b - a): {(b - a) * 1e6:.0f} us = {(b - a) / c:.2f} x ping-pong"
-          f" (per round {', '.join(f'{x:.2f}' for x in ratios_a)})")
+    print(f"(d) b's message pattern in plain zenoh (no engine, no codec):"
+          f" {_med([x for row in rows for x in row['d']]) * 1e6:.0f} us median")
     print(f"server resident memory (VmRSS): {rss / 1024:.1f} MiB")
-    print(f"machine speed (ref, a fixed Python loop, per round): {min(REF) * 1e3:.2f}-{max(REF) * 1e3:.2f} ms")
+    refs = [row["ref"] for row in rows]
+    print(f"machine speed (ref, a fixed Python loop, per round): {min(refs) * 1e3:.2f}-{max(refs) * 1e3:.2f} ms")
 
 
 if __name__ == "__main__":
