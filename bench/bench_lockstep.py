@@ -22,8 +22,8 @@ ratios are taken per round. Each part runs in its own process, as a user's ``ais
 and only one runs at a time: a client process that also hosted the other parts' sessions and
 engine, running them between its rounds, took 341 against 265 us a step (interleaved, ten
 rounds each). Why whole trials: after the loop has waited (as it does while the other parts
-run) its first few hundred steps are slower, so rounds of 400 steps gave a p90 step of
-400-680 us where whole trials give 280-500. The lockstep overhead is the median step minus
+run) its first few hundred steps are slower: with --cpu, rounds of 400 steps gave a p90
+step of 398-679 us (eight runs), whole trials 277-385 us (three runs). The lockstep overhead is the median step minus
 the engine time of those same steps, as aisd measured it (``sim/req/stats``), over the
 ping-pong of the same round. Also the server's own time per step and its resident memory
 (VmRSS), and a machine-speed reference per round.
