@@ -22,9 +22,9 @@ from ais.drivers.description import RobotDescription
 from ais.drivers.sim.body import DiffDriveBody, normalize_angle, outline_of
 from ais.drivers.sim.camera import SimCamera
 from ais.drivers.sim.rangers import RangerSet
+from ais.proto.blobfinder import BlobfinderData
 from ais.proto.codec import Body, from_body
 from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
-from ais.proto.blobfinder import BlobfinderData
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData, Position2dGeom
 
 SKIN_FRACTION = 0.5  # sensor skin: half the body's bounding radius ...
