@@ -62,8 +62,17 @@ def child(steps: int) -> None:
 def _env(spec: str) -> dict[str, str]:
     if spec == "-":
         return {}
+    items, depth, cur = [], 0, ""
+    for ch in spec:  # split on commas outside parentheses: ZENOH_RUNTIME values hold commas
+        depth += (ch == "(") - (ch == ")")
+        if ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    items.append(cur)
     out = {}
-    for item in spec.split(","):
+    for item in items:
         name, sep, value = item.partition(":")
         if not sep or not name:
             raise SystemExit(f"variant setting {item!r}: expected NAME:VALUE")
