@@ -26,7 +26,9 @@ run) its first few hundred steps are slower: with --cpu, rounds of 400 steps gav
 step of 398-679 us (eight runs), whole trials 277-385 us (three runs). The lockstep overhead is the median step minus
 the engine time of those same steps, as aisd measured it (``sim/req/stats``), over the
 ping-pong of the same round. Also the server's own time per step and its resident memory
-(VmRSS), and a machine-speed reference per round.
+(VmRSS), a machine-speed reference per round, and the median step of each 300-step stretch
+of the trials: within one trial these went from 202 to 642 us on this VM, so the fastest
+stretch shows what the loop does while the host leaves it alone.
 """
 
 
@@ -247,6 +249,14 @@ def _med(xs: list[float]) -> float:
     return statistics.median(xs)
 
 
+WINDOW = 300  # steps (30 s simulated, about 0.1 s wall): the host's load changes on this scale
+
+
+def _windows(per: list[float]) -> list[float]:
+    """Median step of each run of WINDOW consecutive steps."""
+    return [_med(per[i:i + WINDOW]) for i in range(0, len(per) - WINDOW + 1, WINDOW)]
+
+
 PARTS = ("engine", "loop", "pinned", "raw")
 
 
@@ -382,6 +392,11 @@ def main() -> None:
               + ("   [target >= 400x]" if name == "b" else ""))
         print(f"    median step {_med(steps) * 1e6:.0f} us ({period / _med(steps):.0f} x), engine in it {eng_s * 1e6:.0f} us;"
               f" step spread over {len(steps)} steps [us]: {_spread(steps)}")
+        wins = sorted(w for row in rows for w in _windows(row[name]))
+        if wins:
+            print(f"    median step of each {WINDOW}-step stretch [us]: fastest {wins[0] * 1e6:.0f}"
+                  f" ({period / wins[0]:.0f} x), median {_med(wins) * 1e6:.0f}, slowest {wins[-1] * 1e6:.0f}"
+                  f" ({len(wins)} stretches; they move with the shared host's load)")
         print(f"    lockstep overhead (median step - engine) / ping-pong: {_med(over):.2f} x"
               f" (rounds {', '.join(f'{x:.2f}' for x in over)})" + ("   [target <= 1.5x]" if name == "b" else ""))
     print(f"    in aisd per (b) step (medians of the rounds): engine {_med([row['b_eng'] for row in rows]) * 1e6:.0f} us,"
