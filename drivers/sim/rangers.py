@@ -1,7 +1,7 @@
 """Range-sensor models: Stage's sonar cone and Webots' IR lookup table.
 
 Every ray of every array of a robot is cast, and every sensor's model applied, in one
-kernel call (``raycast.cast_rangers``); each array then wraps its slice in its message.
+kernel call (``raycast.cast_rangers``); each array then puts its slice in its message body.
 
 sonar_cone: ``rays`` rays spread evenly across the cone, range = nearest hit; Stage's noise:
   sd = (range_const_m + range_proportional * range) * range_noise_scale, and N(0, angular)
