@@ -23,14 +23,13 @@ and only one runs at a time: a client process that also hosted the other parts' 
 engine, running them between its rounds, took 341 against 265 us a step (interleaved, ten
 rounds each). Why whole trials: after the loop has waited (as it does while the other parts
 run) its first few hundred steps are slower: with --cpu, rounds of 400 steps gave a p90
-step of 398-679 us (eight runs), whole trials 277-385 us (three runs). The lockstep overhead is the median step minus
-the engine time of those same steps, as aisd measured it (``sim/req/stats``), over the
+step of 398-679 us (eight runs), whole trials 277-385 us (three runs). The lockstep overhead
+is the median step minus the engine time of those same steps, as aisd measured it (``sim/req/stats``), over the
 ping-pong of the same round. Also the server's own time per step and its resident memory
 (VmRSS), a machine-speed reference per round, and the median step of each 300-step stretch
 of the trials: within one trial these went from 202 to 642 us on this VM, so the fastest
 stretch shows what the loop does while the host leaves it alone.
 """
-
 
 from __future__ import annotations
 
@@ -249,7 +248,7 @@ def _med(xs: list[float]) -> float:
     return statistics.median(xs)
 
 
-WINDOW = 300  # steps (30 s simulated, about 0.1 s wall): the host's load changes on this scale
+WINDOW = 300  # steps (in W2 30 s simulated, about 0.1 s wall): the host's load changes on this scale
 
 
 def _windows(per: list[float]) -> list[float]:
@@ -260,17 +259,22 @@ def _windows(per: list[float]) -> list[float]:
 PARTS = ("engine", "loop", "pinned", "raw")
 
 
-def part_child(kind: str, world: str, steps: int, cpu: int | None) -> None:
-    """One part in this process: a JSON line of results per 'go' line on stdin."""
+def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: float) -> None:
+    """One part in this process: a JSON line of results per 'go' line on stdin.
+
+    (a), (c), (d) run ``steps`` each round; the closed loops one trial of ``trial_s``
+    simulated seconds, in steps of the world's own control period.
+    """
     if kind == "engine":
         eng = EngineLoop(world)
         run = lambda: {"a": eng.run(steps), "a_idle": eng.run(steps // 4, idle_s=0.0005)}  # noqa: E731
         close = lambda: eng.eng.close() or {}  # noqa: E731
     elif kind in ("loop", "pinned"):
         loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None)
+        trial_steps = max(1, round(trial_s / loop.client.period_s))
 
         def run() -> dict:
-            per, wall, e, busy = loop.run(steps)
+            per, wall, e, busy = loop.run(trial_steps)
             return {"per": per, "wall": wall, "engine": e, "busy": busy, "period": loop.client.period_s}
 
         close = lambda: {"rss_kib": loop.close()}  # noqa: E731
@@ -291,8 +295,9 @@ def part_child(kind: str, world: str, steps: int, cpu: int | None) -> None:
 class Part:
     """A part running in its own process (see :func:`part_child`)."""
 
-    def __init__(self, kind: str, world: str, steps: int, cpu: int | None) -> None:
-        cmd = [sys.executable, __file__, "--part", kind, "--world", world, "--steps", str(steps)]
+    def __init__(self, kind: str, world: str, steps: int, cpu: int | None, trial_s: float) -> None:
+        cmd = [sys.executable, __file__, "--part", kind, "--world", world, "--steps", str(steps),
+               "--trial-s", str(trial_s)]
         if cpu is not None:
             cmd += ["--cpu", str(cpu)]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -337,16 +342,15 @@ def main() -> None:
         far_end(args.far_end)
         return
     if args.part:
-        part_child(args.part, args.world, args.steps, args.cpu)
+        part_child(args.part, args.world, args.steps, args.cpu, args.trial_s)
         return
-    trial_steps = max(1, int(round(args.trial_s / 0.1)))
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world}; {args.rounds} rounds of"
-          f" (a) {args.steps} steps, (b) and (p) a {args.trial_s:g} s trial ({trial_steps} steps), (c) and (d)"
-          f" {args.steps} round trips; {os.cpu_count()} cpus")
+          f" (a) {args.steps} steps, (b) and (p) a {args.trial_s:g} s trial, (c) and (d) {args.steps} round trips;"
+          f" {os.cpu_count()} cpus")
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
-    eng, raw = Part("engine", args.world, args.steps, None), Part("raw", args.world, args.steps, None)
-    loop = Part("loop", args.world, trial_steps, None)
-    pinned = Part("pinned", args.world, trial_steps, cpu) if cpu is not None else None
+    eng, raw = (Part(kind, args.world, args.steps, None, args.trial_s) for kind in ("engine", "raw"))
+    loop = Part("loop", args.world, args.steps, None, args.trial_s)
+    pinned = Part("pinned", args.world, args.steps, cpu, args.trial_s) if cpu is not None else None
     rows: list[dict] = []
     try:
         for r in range(args.rounds):
@@ -387,7 +391,7 @@ def main() -> None:
         steps = [x for row in rows for x in row[name]]
         eng_s = _med([row[f"{name}_eng"] for row in rows])
         over = [(_med(row[name]) - row[f"{name}_eng"]) / _med(row["c"]) for row in rows]
-        print(f"{label:22s} a {args.trial_s:g} s trial in {_med([row[f'{name}_wall'] for row in rows]):.2f} s wall ="
+        print(f"{label:22s} a {args.trial_s:g} s trial ({len(rows[0][name])} steps) in {_med([row[f'{name}_wall'] for row in rows]):.2f} s wall ="
               f" {_med(xs):.0f} x real time (median of rounds; rounds {', '.join(f'{x:.0f}' for x in xs)})"
               + ("   [target >= 400x]" if name == "b" else ""))
         print(f"    median step {_med(steps) * 1e6:.0f} us ({period / _med(steps):.0f} x), engine in it {eng_s * 1e6:.0f} us;"
