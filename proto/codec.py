@@ -76,6 +76,8 @@ def dump(msg: BaseModel) -> Body:
 
 def from_body(cls: type[M], body: Body) -> M:
     """The ``cls`` message of a dumped body, validated (``ValidationError`` if it is not one)."""
+    # The model's own validator (what model_validate calls), without the wrapper: this runs
+    # for every payload of every step.
     return cls.__pydantic_validator__.validate_python(body)
 
 
@@ -112,9 +114,7 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
     if env["t"] != want:
         raise DecodeError(key, f"expected message type '{want}', got {env['t']!r}")
     try:
-        # The model's own validator (what model_validate calls), without the wrapper: this
-        # runs for every payload of every step.
-        return expect.__pydantic_validator__.validate_python(env["b"])
+        return from_body(expect, env["b"])
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "(body)"
