@@ -82,6 +82,9 @@ def run(
     ] = None,
     world: Annotated[str, typer.Option("--world", help="world of the embedded server (without --connect)")] = "W2",
     genes: Annotated[Optional[Path], typer.Option("--genes", help="genetic sequence file (default: shipped)")] = None,
+    params: Annotated[
+        Optional[Path], typer.Option("--params", help="controller params file (default: the paper's, paper.toml)")
+    ] = None,
     profile: Annotated[
         Optional[str], typer.Option("--profile", help="robot profile .toml or shipped name (default: from the server)")
     ] = None,
@@ -104,6 +107,7 @@ def run(
     ] = None,
 ) -> None:
     """Run one trial: until the world's task is done or the time limit."""
+    from ais.client.controller.params import resolve_params
     from ais.client.controller.profile import resolve_profile
     from ais.client.trial import TrialSpec, load_genes, run_embedded_trial, run_trial
 
@@ -111,13 +115,15 @@ def run(
     try:
         target = _color(target_color) if target_color is not None else None
         seq = load_genes(genes)
+        ctrl = resolve_params(params)
         prof = resolve_profile(profile) if profile else None
         if max_time is not None and not max_time > 0:
             raise ValueError(f"--max-time {max_time}: must be > 0")
         if cpu is not None and connect is not None:
             raise ValueError("--cpu places the embedded server's threads; with --connect, start aisd with --cpu")
         spec_args = dict(
-            controller=controller.value, genes=seq, profile=prof, profile_overrides=overrides, max_time_s=max_time,
+            controller=controller.value, genes=seq, params=ctrl, profile=prof, profile_overrides=overrides,
+            max_time_s=max_time,
             seed=seed, progress_every_s=progress_every, target_color=target,
         )
         if connect is None:

@@ -26,11 +26,16 @@ def task_cost(time_s: float, collisions: float, rho: float) -> float:
     return float(time_s) + float(rho) * float(collisions)
 
 
-def relative_fitness(times_s: Sequence[float], collisions: Sequence[float], *, rho: float) -> np.ndarray:
+def relative_fitness(times_s: Sequence[float], collisions: Sequence[float], *, rho: float,
+                     form: str = "normalised") -> np.ndarray:
     """Equation (1): per set, the share of the inverse task cost; the values sum to 1.
 
-    Raises ValueError if the lists differ in length, are empty, or a cost is not positive.
+    ``form="printed"`` is the equation as typeset instead, (t_i + rho c_i)^-1 (sum_k (t_k +
+    rho c_k))^-1 (same order, does not sum to 1). Raises ValueError if the lists differ in
+    length, are empty, or a cost is not positive.
     """
+    if form not in ("normalised", "printed"):
+        raise ValueError(f"relative_fitness: form {form!r}: 'normalised' or 'printed'")
     t = np.asarray(times_s, dtype=float)
     c = np.asarray(collisions, dtype=float)
     if t.shape != c.shape or t.ndim != 1 or t.size == 0:
@@ -44,4 +49,4 @@ def relative_fitness(times_s: Sequence[float], collisions: Sequence[float], *, r
         bad = int(np.flatnonzero(cost <= 0)[0])
         raise ValueError(f"relative_fitness: set {bad + 1} has cost t + rho c = {cost[bad]}, must be > 0")
     inv = 1.0 / cost
-    return inv / inv.sum()
+    return inv / cost.sum() if form == "printed" else inv / inv.sum()

@@ -108,11 +108,13 @@ class GeneticSequence:
         """n x 8 array of the final reinforcement scores [%]."""
         return np.array([[g.score for g in s] for s in self.sets], dtype=float)
 
-    def fitness(self, rho: float) -> np.ndarray:
-        """Equation (1) over the sets' task results; equal shares when the file has none."""
+    def fitness(self, rho: float, *, form: str = "normalised") -> np.ndarray:
+        """Equation (1) over the sets' task results (``form``: see fitness.relative_fitness);
+        equal shares 1/n when the file has none."""
         if self.results is None:
             return np.full(self.n, 1.0 / self.n)
-        return relative_fitness([r.time_s for r in self.results], [r.collisions for r in self.results], rho=rho)
+        return relative_fitness([r.time_s for r in self.results], [r.collisions for r in self.results], rho=rho,
+                                form=form)
 
     def text(self, header: str = "") -> str:
         """The file text: optional header comment, task-result lines, then the gene blocks."""

@@ -6,13 +6,13 @@ behaviour has ended, score it (7), update P (8), select a behaviour (9) and upda
 concentrations (10); then execute the behaviour for one period (11) and convert its wheel
 speeds to (v, w) by equations (7) and (8). Blocks 1, 4 and 5 are the robot module's.
 
-How long a behaviour runs before it is scored (docs/controller.md):
-- at least ``min_behaviour_s`` (0.5 s), so a flickering antigen cannot re-select every period;
-- at most ``max_behaviour_s`` (3 s), so a behaviour that keeps its antigen is still scored
+How long a behaviour runs before it is scored (docs/controller.md; params.BehaviourParams):
+- at least ``behaviour.min_s`` (0.5 s), so a flickering antigen cannot re-select every period;
+- at most ``behaviour.max_s`` (3 s), so a behaviour that keeps its antigen is still scored
   and the network can change its mind;
 - in between it ends as soon as the antigen changes;
 - an antigen of higher danger (obstacle over free, collision over obstacle) ends it at once,
-  whatever its age.
+  whatever its age (``behaviour.danger_ends``).
 Seconds are the same on both robots because the genes are wheel speeds, which scale with
 wheel size and hence with the robot.
 """
@@ -20,7 +20,7 @@ wheel size and hence with the robot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -28,32 +28,28 @@ import numpy as np
 from ais.client.controller.antigen import Antigen, encode_antigen
 from ais.client.controller.behaviours import BehaviourRunner, Wheels, to_velocity
 from ais.client.controller.genes import GeneticSequence
-from ais.client.controller.network import ImmuneNetwork, NetworkParams, Selection
+from ais.client.controller.network import ImmuneNetwork, Selection
+from ais.client.controller.params import ControllerParams
 from ais.client.controller.profile import RobotProfile
-from ais.client.controller.reward import Outcome, RewardParams, reward
+from ais.client.controller.reward import Outcome, reward
 from ais.client.controller.robot import DriveLimits, Perception
 
 ControllerKind = Literal["idiotypic", "rl"]
+__all__ = ["ControllerKind", "ControllerParams", "MainModule"]
 
 
-@dataclass(frozen=True)
-class ControllerParams:
-    """Everything the STL loop is tuned by: the paper's parameters and the designed ones."""
+def _cap(base: float | None, tighter: float) -> float | None:
+    if tighter <= 0:
+        return base
+    return tighter if base is None else min(base, tighter)
 
-    network: NetworkParams = field(default_factory=NetworkParams)
-    reward: RewardParams = field(default_factory=RewardParams)
-    min_behaviour_s: float = 0.5
-    max_behaviour_s: float = 3.0
-    turn_segment_s: float = 0.5  # one draw of "turn or not" per segment (types 1 and 2)
-    period_s: float = 0.1  # control period, for the segment length in periods
 
-    def __post_init__(self) -> None:
-        if not 0 < self.min_behaviour_s <= self.max_behaviour_s:
-            raise ValueError(
-                f"need 0 < min_behaviour_s ({self.min_behaviour_s}) <= max_behaviour_s ({self.max_behaviour_s})"
-            )
-        if self.turn_segment_s <= 0 or self.period_s <= 0:
-            raise ValueError(f"turn_segment_s {self.turn_segment_s} and period_s {self.period_s} must be > 0")
+def _caps(params: ControllerParams, limits: DriveLimits) -> tuple[float | None, float | None]:
+    """The (|v|, |w|) caps after equations (7) and (8): the base's bounds and the params' tighter ones."""
+    d = params.drive
+    v = limits.max_speed_mps if d.clamp else None
+    w = limits.max_yaw_rate_radps if d.clamp else None
+    return _cap(v, d.max_speed_mps), _cap(w, d.max_yaw_rate_radps)
 
 
 @dataclass
@@ -94,7 +90,7 @@ class MainModule:
         self.params = params
         self._rng = rng
         self.network = ImmuneNetwork(genes, params.network, idiotypic=kind == "idiotypic", rng=rng)
-        self._segment_periods = max(1, round(params.turn_segment_s / params.period_s))
+        self._segment_periods = max(1, round(params.behaviour.turn_segment_s / params.period_s))
         self._running: _Running | None = None
         self._last_antigen: Antigen | None = None
         self.antigen: Antigen | None = None
@@ -102,6 +98,7 @@ class MainModule:
         self.antigen_counts = np.zeros(8, dtype=int)  # periods per antigen
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
+        self._caps = _caps(params, limits)
 
     # -- statistics ------------------------------------------------------------------------
     @property
@@ -121,12 +118,13 @@ class MainModule:
 
     # -- the loop --------------------------------------------------------------------------
     def _ends(self, run: _Running, antigen: Antigen, t: float) -> bool:
+        bp = self.params.behaviour
         age = t - run.t0 + 1e-9
-        if age >= self.params.max_behaviour_s:
+        if age >= bp.max_s:
             return True
-        if antigen.danger > run.antigen.danger:
+        if bp.danger_ends and antigen.danger > run.antigen.danger:
             return True
-        return antigen != run.antigen and age >= self.params.min_behaviour_s
+        return antigen != run.antigen and age >= bp.min_s
 
     def _score(self, run: _Running, perc: Perception, antigen: Antigen, goal: bool) -> None:
         out = Outcome(
@@ -191,8 +189,8 @@ class MainModule:
             wheels,
             self.profile.transfer,
             wheel_radius_m=self.limits.wheel_radius_m,
-            max_speed_mps=self.limits.max_speed_mps,
-            max_yaw_rate_radps=self.limits.max_yaw_rate_radps,
+            max_speed_mps=self._caps[0],
+            max_yaw_rate_radps=self._caps[1],
         )
 
     def finish(self, perc: Perception, *, goal: bool) -> None:

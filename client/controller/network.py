@@ -9,9 +9,10 @@ n x y matrix).
 For a presented antigen m, the antigenic antibody l is the row with the highest P_im. The
 idiotypic step then computes, for every set i, the stimulation alpha_i (eq. 2) and suppression
 delta_i (eq. 3) with the concentrations as they stand, the new affinity P2 = P + alpha - delta
-(eq. 4), the clone counts N_im <- b P2_im + N_im (1 - k3) (eq. 5, floored at 0 since a count is
-never negative), the concentrations (eq. 6), and chooses the row with the highest c_im. When
-that is not l an idiotypic difference occurs. P itself changes only through reinforcement.
+(eq. 4), the clone counts N_im <- b P2_im + N_im (1 - k3) (eq. 5; floored at 0 if
+``floor_n``), the concentrations (eq. 6), and chooses the row with the highest c_im. When
+that is not l an idiotypic difference occurs. P itself changes only through reinforcement
+(kept in [p_min, p_max] if ``clip_p``). What the paper leaves open is in params.NetworkParams.
 The RL-only controller chooses l and never touches N.
 """
 
@@ -22,26 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ais.client.controller.genes import GeneticSequence
+from ais.client.controller.params import NetworkParams
 
-
-@dataclass(frozen=True)
-class NetworkParams:
-    """The paper's STL parameters (section 5.1) as defaults."""
-
-    b: float = 200.0
-    k1: float = 0.30
-    k2: float = 1.85
-    k3: float = 0.0
-    phi: float = 25.0
-    n0: float = 1000.0
-    rho: float = 8.0
-
-    def __post_init__(self) -> None:
-        for name in ("b", "k1", "k2", "phi", "n0", "rho"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"network parameter {name} = {getattr(self, name)} must be >= 0")
-        if not 0.0 <= self.k3 <= 1.0:
-            raise ValueError(f"network parameter k3 = {self.k3} must be in [0, 1]")
+__all__ = ["ImmuneNetwork", "NetworkParams", "Selection", "concentrations", "idiotope", "paratope", "stimulation",
+           "suppression"]
 
 
 @dataclass(frozen=True)
@@ -60,9 +45,9 @@ class Selection:
         return self.chosen != self.antigenic
 
 
-def paratope(seq: GeneticSequence, rho: float) -> np.ndarray:
-    """P_ij = (score_ij / 100) mu_i."""
-    return seq.scores() / 100.0 * seq.fitness(rho)[:, None]
+def paratope(seq: GeneticSequence, rho: float, *, scale: float = 1.0, fitness: str = "normalised") -> np.ndarray:
+    """P_ij = scale (score_ij / 100) mu_i, mu by eq. (1) read as ``fitness`` (params.NetworkParams)."""
+    return scale * seq.scores() / 100.0 * seq.fitness(rho, form=fitness)[:, None]
 
 
 def idiotope(p: np.ndarray) -> np.ndarray:
@@ -110,7 +95,7 @@ class ImmuneNetwork:
         self.params = params
         self.idiotypic = idiotypic
         self._rng = rng
-        self.P = paratope(seq, params.rho)
+        self.P = paratope(seq, params.rho, scale=params.p_scale, fitness=params.fitness)
         self.I = idiotope(self.P)
         self.N = np.full_like(self.P, params.n0)
         self.selections = 0
@@ -148,15 +133,21 @@ class ImmuneNetwork:
         alpha = stimulation(self.P, self.I, c_now, l, pr.k1)
         delta = suppression(self.P, self.I, c_now, l, pr.k2)
         p2 = self.P[:, m] + alpha - delta
-        self.N[:, m] = np.maximum(pr.b * p2 + self.N[:, m] * (1.0 - pr.k3), 0.0)
+        n_new = pr.b * p2 + self.N[:, m] * (1.0 - pr.k3)
+        self.N[:, m] = np.maximum(n_new, 0.0) if pr.floor_n else n_new
         c_new = self.c
-        chosen = _argmax(c_new[:, m], self._rng)
-        sel = Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_new[:, m].copy())
+        # Which concentrations choose: after this presentation's eq. (5) (default), or as they
+        # stood before it (the pseudo code's block 9 before block 10).
+        c_sel = c_new if pr.select_after_update else c_now
+        chosen = _argmax(c_sel[:, m], self._rng)
+        sel = Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_sel[:, m].copy())
         if sel.idiotypic_difference:
             self.differences += 1
         return sel
 
     def reinforce(self, i: int, m: int, delta: float) -> float:
-        """RL update after a behaviour: P_im += delta, kept in [0, 1]; returns the new P_im."""
-        self.P[i, m] = float(np.clip(self.P[i, m] + delta, 0.0, 1.0))
+        """RL update after a behaviour: P_im += delta, kept in [p_min, p_max] if clip_p; the new P_im."""
+        value = self.P[i, m] + delta
+        pr = self.params
+        self.P[i, m] = float(min(max(value, pr.p_min), pr.p_max)) if pr.clip_p else float(value)
         return float(self.P[i, m])

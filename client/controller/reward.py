@@ -16,8 +16,9 @@ what happened while it ran:
 - a behaviour selected for an obstacle or collision that ends no safer: -0.25;
 - every new collision (onset of antigens 6-8) while it ran: -0.5; the stalled share of its
   periods: up to -0.5; reaching the goal while it ran: +1.
-The sum is clipped to [-1, 1] and P_im moves by eta times it (eta = 0.05, about half the
-spread of P between sets for n = 5), kept in [0, 1].
+The sum is clipped to [-1, 1] (r_max) and P_im moves by eta times it (eta = 0.05, about half
+the spread of P between sets for n = 5), kept in [0, 1]. Every weight is a field of
+params.RewardParams.
 """
 
 from __future__ import annotations
@@ -26,33 +27,9 @@ import math
 from dataclasses import dataclass
 
 from ais.client.controller.antigen import Antigen
+from ais.client.controller.params import RewardParams
 
-
-@dataclass(frozen=True)
-class RewardParams:
-    """Weights of the reward rules (one set for all worlds and robots)."""
-
-    v_collision: float = -1.0
-    v_obstacle: float = -0.25
-    v_unseen: float = 0.0
-    v_seen: float = 0.5
-    w_progress: float = 0.5
-    s_ref_psi: float = 500.0  # reference wheel speed [psi/s] for the progress term
-    w_approach: float = 0.25
-    approach_eps: float = 0.002  # blob area fraction change below this is no change
-    w_no_escape: float = 0.25
-    w_collision: float = 0.5
-    w_stall: float = 0.5
-    w_goal: float = 1.0
-    eta: float = 0.05  # P_im += eta * reward
-
-    def value(self, antigen: Antigen) -> float:
-        """Situation value V of an antigen."""
-        if antigen.is_collision:
-            return self.v_collision
-        if antigen.is_obstacle:
-            return self.v_obstacle
-        return self.v_seen if antigen == Antigen.TARGET_SEEN else self.v_unseen
+__all__ = ["Outcome", "RewardParams", "reward"]
 
 
 @dataclass(frozen=True)
@@ -72,7 +49,7 @@ class Outcome:
 
 
 def reward(outcome: Outcome, params: RewardParams, *, psi_rad: float, wheel_radius_m: float) -> float:
-    """The reward in [-1, 1] for one behaviour's outcome."""
+    """The reward in [-r_max, r_max] for one behaviour's outcome."""
     p = params
     o = outcome
     r = p.value(o.end) - p.value(o.start)
@@ -94,4 +71,4 @@ def reward(outcome: Outcome, params: RewardParams, *, psi_rad: float, wheel_radi
         r -= p.w_stall * o.stalled_periods / o.periods
     if o.goal_reached:
         r += p.w_goal
-    return max(-1.0, min(1.0, r))
+    return max(-p.r_max, min(p.r_max, r))

@@ -24,7 +24,8 @@ S stops at 900 psi/s because the e-puck's motors top out at 1000 steps/s = 6.28 
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ais.client.controller.params import AttributeLimits
 
 N_ANTIGENS = 8
 ATTRIBUTES = ("T", "S", "F", "A", "D", "Rf", "Ra")
@@ -33,38 +34,6 @@ COL = {name: i for i, name in enumerate(ATTRIBUTES)}
 # Attributes crossover and mutation act on: T is fixed within a crossover (same type) and only
 # complete replacement changes it.
 TRAIT_COLS = (COL["S"], COL["F"], COL["A"], COL["D"], COL["Rf"], COL["Ra"])
-
-
-class AttributeLimits(BaseModel):
-    """Inclusive integer bounds of every attribute, ``name -> (low, high)``."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    T: tuple[int, int] = Field((1, 6), description="behaviour type")
-    S: tuple[int, int] = Field((200, 900), description="[psi/s] wheel speed")
-    F: tuple[int, int] = Field((0, 100), description="[%] frequency of turn")
-    A: tuple[int, int] = Field((0, 100), description="[%] angle of turn")
-    D: tuple[int, int] = Field((1, 2), description="1 = left, 2 = right")
-    Rf: tuple[int, int] = Field((0, 100), description="[%] frequency of right turn")
-    Ra: tuple[int, int] = Field((0, 100), description="[%] angle of right turn")
-
-    @model_validator(mode="after")
-    def _ordered(self) -> "AttributeLimits":
-        for name in ATTRIBUTES:
-            lo, hi = getattr(self, name)
-            if lo > hi:
-                raise ValueError(f"attribute limits: {name} low {lo} > high {hi}")
-        if self.T[0] < 1 or self.T[1] > 6:
-            raise ValueError(f"attribute limits: T {self.T} outside the six types 1..6")
-        if self.D != (1, 2):
-            raise ValueError(f"attribute limits: D must be (1, 2), got {self.D}")
-        return self
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Low and high bounds as two ``(7,)`` int64 arrays in column order."""
-        lo = np.array([getattr(self, n)[0] for n in ATTRIBUTES], dtype=np.int64)
-        hi = np.array([getattr(self, n)[1] for n in ATTRIBUTES], dtype=np.int64)
-        return lo, hi
 
 
 DEFAULT_LIMITS = AttributeLimits()

@@ -1,7 +1,11 @@
 """``aisc evolve``: the LTL phase from the command line.
 
-    aisc evolve [--robot epuck] [--world E] [--populations 5] [--size 10] [--mutation 0.05]
-                [--generations MAX] [--seed N] [--workers N] --out genes.txt [--resume] [--json]
+    aisc evolve [--robot epuck] [--world E] [--params FILE] [--populations 5] [--size 10]
+                [--mutation 0.05] [--generations MAX] [--seed N] [--workers N] --out genes.txt
+                [--resume] [--json]
+
+The GA's settings default to the params file's [ga] section (paper.toml's values without
+--params); the evaluations run the controller with the file's behaviour and reward sections.
 
 A progress bar per population (generation, best fitness) goes to stderr; with ``--json`` the
 last line on stdout is one JSON object (generations, evaluations, best_fitness per population,
@@ -74,20 +78,27 @@ def evolve_cmd(
     out: Annotated[Path, typer.Option("--out", help="genetic sequence file to write")],
     robot: Annotated[str, typer.Option("--robot", help="robot the behaviours are evolved on")] = "epuck",
     world: Annotated[str, typer.Option("--world", help="evolution world")] = "E",
-    populations: Annotated[int, typer.Option("--populations", help="independent populations (solution sets)")] = 5,
-    size: Annotated[int, typer.Option("--size", help="robots per population")] = 10,
-    mutation: Annotated[float, typer.Option("--mutation", help="mutation and replacement rate gamma")] = 0.05,
-    generations: Annotated[int, typer.Option("--generations", help="cap on generations per population")]
-    = EvolveConfig.model_fields["generations"].default,
+    params: Annotated[
+        Optional[Path], typer.Option("--params", help="params file: its [ga] section gives the defaults of the options"
+                                     " below, its controller sections the evaluations' (default: paper.toml's values)")
+    ] = None,
+    populations: Annotated[Optional[int], typer.Option("--populations", help="independent populations (n) [5]")] = None,
+    size: Annotated[Optional[int], typer.Option("--size", help="robots per population [10]")] = None,
+    mutation: Annotated[Optional[float], typer.Option("--mutation", help="mutation and replacement rate gamma [0.05]")]
+    = None,
+    generations: Annotated[Optional[int], typer.Option("--generations", help="cap on generations per population [10]")]
+    = None,
     seed: Annotated[int, typer.Option("--seed", help="seed of the whole evolution")] = 0,
     workers: Annotated[int, typer.Option("--workers", help="evaluation processes (default: CPU count + 1)")] = 0,
-    time_limit: Annotated[float, typer.Option("--time-limit", help="(s) simulated time limit of one evaluation")]
-    = EvalSettings.model_fields["time_limit_s"].default,
-    patience: Annotated[int, typer.Option("--patience", help="generations in a row that must mostly complete")]
-    = EvolveConfig.model_fields["patience"].default,
+    time_limit: Annotated[
+        Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [120]")
+    ] = None,
+    patience: Annotated[
+        Optional[int], typer.Option("--patience", help="generations in a row that must mostly complete [2]")
+    ] = None,
     complete_fraction: Annotated[
-        float, typer.Option("--complete-fraction", help="share of a generation that must complete the task")
-    ] = EvolveConfig.model_fields["complete_fraction"].default,
+        Optional[float], typer.Option("--complete-fraction", help="share of a generation that must complete [0.8]")
+    ] = None,
     checkpoint: Annotated[
         Optional[Path], typer.Option("--checkpoint", help="checkpoint file (default <out>.ckpt.json)")
     ] = None,
@@ -95,18 +106,32 @@ def evolve_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
 ) -> None:
     """Evolve one behaviour per antigen with the RL-assisted GA (LTL phase) and write the genes."""
+    from ais.client.controller.params import resolve_params
+
+    def pick(value, default):
+        return default if value is None else value
+
     try:
+        ctrl = resolve_params(params)
+        ga = ctrl.ga
         cfg = EvolveConfig(
-            populations=populations, size=size, mutation=mutation, generations=generations, seed=seed,
-            patience=patience, complete_fraction=complete_fraction,
-            eval=EvalSettings(robot=robot, world=world, time_limit_s=time_limit),
+            populations=pick(populations, ga.populations), size=pick(size, ga.size),
+            mutation=pick(mutation, ga.mutation), generations=pick(generations, ga.generations), seed=seed,
+            elite=ga.elite, patience=pick(patience, ga.patience),
+            complete_fraction=pick(complete_fraction, ga.complete_fraction), rho=ga.rho,
+            initial_score=ga.initial_score, limits=ga.limits,
+            eval=EvalSettings(robot=robot, world=world, time_limit_s=pick(time_limit, ga.time_limit_s),
+                              replace_below=ga.replace_below, controller=ctrl),
         )
     except ValueError as exc:
         raise _fail(exc) from None
+    generations, populations, size = cfg.generations, cfg.populations, cfg.size
     # A worker's client and server wait on each other every step, so one worker more than
     # cores fills those gaps (bench/bench_evolve.py measured 2 -> 3 workers on 2 cores: +8 %).
     n_workers = workers or (os.cpu_count() or 1) + 1
-    header = f"Evolved by: {canonical_command(cfg, out.name)}"
+    header = f"Evolved by: {canonical_command(cfg, out.name, params.name if params is not None else None)}"
+    if params is not None:
+        header += f"\nparams sha256 {ctrl.digest()}"
     bars = _Bars(populations, generations, size, enabled=sys.stderr.isatty())
     ckpt = checkpoint or checkpoint_path_for(out)
     resume_hint = f"; the checkpoint {ckpt} keeps every finished generation: rerun with --resume"

@@ -121,7 +121,7 @@ class Evaluator:
                 route.update(ts.pose.x, ts.pose.y)
 
         spec = TrialSpec(robot=s.robot, controller="rl", genes=genome_to_sequence(genome, scores),
-                         max_time_s=s.time_limit_s, seed=job.world_seed, reset=True)
+                         params=s.controller, max_time_s=s.time_limit_s, seed=job.world_seed, reset=True)
         res = run_trial(self._client, spec, main_factory=factory, on_step=on_step)
         main = made[0]
         progress = 1.0 if res.completed else (route.fraction if route is not None else 0.0)

@@ -29,11 +29,12 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from ais.client.controller.genes import Gene, GeneticSequence, TaskResult
+from ais.client.controller.params import ControllerParams
 from ais.client.ga.attributes import DEFAULT_LIMITS, N_ANTIGENS, AttributeLimits
 from ais.client.ga.jobs import EvalJob, EvalResult, EvalSettings
 from ais.client.ga.population import GenerationStats, Population, eval_seeds, population_rngs
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: the evaluations' controller params are part of the config
 
 
 class EvolveConfig(BaseModel):
@@ -91,18 +92,22 @@ class EvolveSummary:
         return dict(self.__dict__)
 
 
-def canonical_command(config: EvolveConfig, out_name: str) -> str:
+def canonical_command(config: EvolveConfig, out_name: str, params_name: str | None = None) -> str:
     """The ``aisc evolve`` command that makes this run's file (every option that shapes it).
 
     ``--workers`` is left out: it does not change the result, so files made with the same
-    settings are byte-identical however many workers made them.
+    settings are byte-identical however many workers made them. ``--params`` appears when the
+    evaluations' controller params are not the defaults (``params_name`` names the file).
     """
     c, e = config, config.eval
+    params = ""
+    if e.controller.digest() != ControllerParams().digest():
+        params = f" --params {shlex.quote(params_name or 'PARAMS')}"
     return (
         f"aisc evolve --robot {shlex.quote(e.robot)} --world {shlex.quote(e.world)} --populations {c.populations}"
         f" --size {c.size} --mutation {c.mutation:g} --generations {c.generations} --seed {c.seed}"
         f" --time-limit {e.time_limit_s:g} --patience {c.patience} --complete-fraction {c.complete_fraction:g}"
-        f" --out {shlex.quote(out_name)}"
+        f"{params} --out {shlex.quote(out_name)}"
     )
 
 

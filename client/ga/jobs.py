@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from ais.client.controller.params import ControllerParams
+
 
 class EvalSettings(BaseModel):
     """How one evaluation is run: the same for every robot of an evolution (docs/evolution.md)."""
@@ -30,6 +32,8 @@ class EvalSettings(BaseModel):
                                  " time limits (route.py)")
     server_timeout_s: float = Field(30.0, gt=0, description="[s] bounded wait for any server reply; a"
                                     " server that stays silent longer is an error, never a fitness value")
+    controller: ControllerParams = Field(default_factory=ControllerParams, description="the controller's"
+                                         " params (behaviour timing, reward, eta) the evaluations run with")
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ drive limits from the base's geometry, the time limit and the target colour.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 from ais.client.controller.main import ControllerParams
@@ -89,8 +89,8 @@ def bind(client: Any, spec: TrialSpec) -> Bound:
     limits = DriveLimits.from_geom(prof, position.request_geom())
     params = spec.params or ControllerParams()
     if abs(params.period_s - info.period_s) > 1e-12:
-        # The server's period wins; replace() keeps every other field, present and future.
-        params = replace(params, period_s=info.period_s)
+        # The server's period wins; model_copy keeps every other field, present and future.
+        params = params.model_copy(update={"period_s": info.period_s})
     io = RobotModule(profile=prof, position=position, ranger=ranger, blobfinder=blob, target_color=target)
     return Bound(info=info, robot=rinfo, profile=prof, position=position, io=io, limits=limits, params=params,
                  time_limit_s=limit)

@@ -69,7 +69,7 @@ def _tick(main: MainModule, io: RobotModule, t: float) -> tuple[float, float]:
     return v, w
 
 
-def test_a_steady_antigen_is_rescored_every_max_behaviour_s() -> None:
+def test_a_steady_antigen_is_rescored_every_max_s() -> None:
     main, io, *_ = _pioneer()
     for k in range(61):  # t = 0.0 .. 6.0 s
         _tick(main, io, k * 0.1)
@@ -77,7 +77,7 @@ def test_a_steady_antigen_is_rescored_every_max_behaviour_s() -> None:
     assert main.antigen is Antigen.TARGET_UNSEEN and main.antigen_counts[0] == 61
 
 
-def test_an_antigen_change_waits_for_min_behaviour_s() -> None:
+def test_an_antigen_change_waits_for_min_s() -> None:
     main, io, pos, sonar, cam = _pioneer()
     _tick(main, io, 0.0)
     cam.blobs = [Blob(0x0000FF, 40, 40)]  # the target comes into view at 0.1 s
@@ -161,7 +161,7 @@ def test_the_same_module_runs_an_epuck_profile() -> None:
 
 
 def test_params_are_checked() -> None:
-    with pytest.raises(ValueError, match="min_behaviour_s"):
-        ControllerParams(min_behaviour_s=4.0, max_behaviour_s=3.0)
+    with pytest.raises(ValueError, match="min_s"):
+        ControllerParams(behaviour={"min_s": 4.0, "max_s": 3.0})
     with pytest.raises(ValueError, match="'fuzzy'"):
         MainModule(GENES, resolve_profile("epuck"), DriveLimits(0.0205), kind="fuzzy", rng=np.random.default_rng(0))  # type: ignore[arg-type]
