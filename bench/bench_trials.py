@@ -2,7 +2,7 @@
 
     python bench/bench_trials.py [--worlds W1 W2 E] [--controllers idiotypic rl] [--seeds 10]
                                  [--first-seed 1] [--workers 2] [--max-time 900] [--genes FILE]
-                                 [--per-trial] [--json]
+                                 [--params FILE] [--set network.k1=0.6 ...] [--per-trial] [--json]
 
 Every trial is what ``aisc run CONTROLLER --world W --robot R --seed S`` runs (default genes,
 an embedded lockstep aisd, the world's time limit), the robot being the platform the world
@@ -37,6 +37,7 @@ class Job:
     seed: int
     max_time_s: float | None
     genes: str | None
+    params: object = None  # ControllerParams or None (the defaults)
 
 
 def run_job(job: Job) -> dict:
@@ -48,7 +49,7 @@ def run_job(job: Job) -> dict:
         for attempt in range(3):
             try:
                 spec = TrialSpec(robot=job.robot, controller=job.controller, seed=job.seed,  # type: ignore[arg-type]
-                                 max_time_s=job.max_time_s, genes=job.genes)
+                                 max_time_s=job.max_time_s, genes=job.genes, params=job.params)
                 r = run_embedded_trial(job.world, job.robot, spec)
                 break
             except RuntimeError as exc:  # an aisd that did not start (a busy machine): the trial never ran
@@ -87,6 +88,17 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
+def _kv(text: str) -> tuple[str, object]:
+    key, _, raw = text.partition("=")
+    low = raw.strip().lower()
+    if low in ("true", "false"):
+        return key, low == "true"
+    try:
+        return key, float(raw) if any(ch in raw for ch in ".e") else int(raw)
+    except ValueError:
+        return key, raw
+
+
 def _fmt(v: float | None, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
@@ -100,6 +112,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--max-time", type=float, default=None, help="(s) trial limit (default: the world's)")
     ap.add_argument("--genes", type=Path, default=None, help="genetic sequence file (default: shipped)")
+    ap.add_argument("--params", type=Path, default=None, help="controller params file (default: paper.toml's values)")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override params values, e.g. network.clip_p=false reward.eta=0.1")
     ap.add_argument("--per-trial", action="store_true", help="print one line per trial as it ends")
     ap.add_argument("--json", action="store_true", help="print each summary as a JSON line too")
     args = ap.parse_args()
@@ -109,7 +124,13 @@ def main() -> None:
     robots = {w: load_world(w).robot for w in args.worlds}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     genes = str(args.genes) if args.genes else None
-    jobs = [Job(w, robots[w], c, s, args.max_time, genes) for w in args.worlds for c in args.controllers for s in seeds]
+    from ais.client.controller.params import resolve_params
+
+    params = resolve_params(args.params)
+    if args.set:
+        params = params.with_values(dict(_kv(x) for x in args.set))
+    jobs = [Job(w, robots[w], c, s, args.max_time, genes, params)
+            for w in args.worlds for c in args.controllers for s in seeds]
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; {len(jobs)} trials, "
           f"{args.workers} workers, seeds {seeds.start}..{seeds.stop - 1}", flush=True)
     t0 = time.perf_counter()

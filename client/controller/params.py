@@ -60,12 +60,14 @@ class NetworkParams(_Section):
         " as typeset, which falls with the square of the task time", f"{IMPL} (docs/controller.md)")
     p_scale: float = _f(1.0, "P_ij = p_scale (score_ij / 100) mu_i: the file's scores are percentages, so"
                         " /100 puts P in [0, 1] as the (1 - P) of eq. (2) expects", f"{IMPL}", gt=0)
-    clip_p: bool = _f(True, "keep P within [p_min, p_max] after every reinforcement; the paper gives no"
-                      " bound", f"{IMPL}")
+    clip_p: bool = _f(False, "keep P within [p_min, p_max] after every reinforcement; off: the paper gives"
+                      " no bound, and at a floor of 0 an antibody RL has zeroed keeps P2 = alpha > 0 and gains"
+                      " clones for ever (docs/fidelity.md, W3 seed 5)", f"{PAPER} (no bound printed)")
     p_min: float = _f(0.0, "lower bound of P when clip_p", f"{IMPL}")
     p_max: float = _f(1.0, "upper bound of P when clip_p: (1 - P) of eq. (2) stays >= 0", f"{IMPL}")
-    floor_n: bool = _f(True, "floor the result of eq. (5) at 0 (a clone count is never negative); the"
-                       " paper prints no floor", f"{IMPL}")
+    floor_n: bool = _f(False, "floor the result of eq. (5) at 0 (a clone count is never negative); off:"
+                       " eq. (5) as printed, so a suppressed antibody's deficit is remembered as its surplus"
+                       " would be", f"{PAPER} (eq. 5 as printed)")
     select_after_update: bool = _f(True, "choose the highest concentration after eq. (5) has updated this"
                                    " presentation's column (false: the concentrations before it, pseudo"
                                    " code block 9 before block 10)", f"{IMPL}")

@@ -60,6 +60,8 @@ class EvolvingMain(MainModule):
     def _score(self, run, perc, antigen, goal) -> None:
         super()._score(run, perc, antigen, goal)
         m = run.antigen.index
+        # A score is the genetic file's percentage: kept in 0-100 % whatever the STL's P bounds.
+        self.network.P[0, m] = min(max(self.network.P[0, m], 0.0), 1.0)
         if self.network.P[0, m] * 100.0 < self.replace_below:
             b = random_behaviour(self._replace_rng, self._attr_limits)
             old = self.genes.sets[0][m]

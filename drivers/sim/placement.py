@@ -146,6 +146,11 @@ class RandomSpec:
     start_clearance_m: float
     min_start_block_m: float
     max_tries: int
+    start_region: tuple[float, float, float, float] | None = None  # None: region
+    start_yaw_rad: tuple[float, float] = (-math.pi, math.pi)
+    start_must_turn: bool = False  # no start whose straight path reaches the block
+    start_hidden_above_m: float = 0.0  # > 0: the block is hidden from each start by a face above this
+    block_reach_m: float = 0.45
 
 
 @dataclass
@@ -165,17 +170,19 @@ def draw(
     fixed_block: Box | None,
     fixed_starts: list[tuple[float, float, float]],
     is_free=None,
+    fixed_tops: np.ndarray | None = None,
 ) -> Placed:
     """Draw obstacles, then the block, then the starts; every gap at least its clearance.
 
     fixed_segs are the solid segments already in the world (walls, fixed obstacles and the
     fixed block); fixed_boxes are the closed shapes among them (so nothing lands inside one).
     is_free, if given, maps (K, 2) points to (K,) bool: False where a floorplan is solid.
+    fixed_tops holds the top height [m] of each fixed segment (for start_hidden_above_m).
     Each item gets max_tries draws; if one cannot be placed the whole draw starts over (with
     the same generator, so the result still depends on the seed alone), up to RESTARTS times.
     """
     for _ in range(RESTARTS):
-        placed = _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free)
+        placed = _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free, fixed_tops)
         if placed is not None:
             return placed
     raise PlacementError(
@@ -198,10 +205,54 @@ def _box_in_region(box: Box, region, is_free) -> bool:
     return is_free is None or bool(np.all(is_free(np.vstack([c, [[box.cx, box.cy]]]))))
 
 
-def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free) -> Placed | None:
+def straight_path_end(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> float:
+    """[m] how far a point can go along yaw from (x, y) before crossing one of segs."""
+    if len(segs) == 0:
+        return max_m
+    ray = np.array([[x, y, x + max_m * math.cos(yaw), y + max_m * math.sin(yaw)]])
+    hit = segments_intersect(ray, segs)[0]
+    if not hit.any():
+        return max_m
+    # Distance along the ray to each crossed segment: bisect on the crossing test (cheap, exact enough).
+    best = max_m
+    for seg in segs[hit]:
+        lo, hi = 0.0, max_m
+        for _ in range(30):
+            mid = (lo + hi) / 2
+            probe = np.array([[x, y, x + mid * math.cos(yaw), y + mid * math.sin(yaw)]])
+            if segments_intersect(probe, seg[None])[0, 0]:
+                hi = mid
+            else:
+                lo = mid
+        best = min(best, hi)
+    return best
+
+
+# A body this wide (the Pioneer's 0.38 m plus margin) sweeps the straight path of a start.
+_SWEEP_HALF_WIDTH_M = 0.25
+
+
+def reaches_straight(pose: tuple[float, float, float], segs: np.ndarray, target: tuple[float, float],
+                     reach_m: float) -> bool:
+    """Whether driving straight ahead from pose (x, y, yaw) would bring a body within reach_m of target.
+
+    Three parallel lines (the centre and either side of a robot-wide sweep) each run until
+    they cross a segment of segs; the target counts as reached if it lies within reach_m plus
+    the sweep's half-width of the centre line's free stretch.
+    """
+    x, y, yaw = pose
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    free = min(straight_path_end(x + k * nx, y + k * ny, yaw, segs)
+               for k in (-_SWEEP_HALF_WIDTH_M, 0.0, _SWEEP_HALF_WIDTH_M))
+    path = np.array([[x, y, x + free * math.cos(yaw), y + free * math.sin(yaw)]])
+    return float(point_segment_distance(np.array([target]), path)[0, 0]) <= reach_m + _SWEEP_HALF_WIDTH_M
+
+
+def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free, fixed_tops=None) -> Placed | None:
     c = spec.clearance_m
     boxes = list(fixed_boxes)
     segs = [np.asarray(fixed_segs, float).reshape(-1, 4)]
+    tops = [np.asarray(fixed_tops if fixed_tops is not None else np.full(len(segs[0]), np.inf), float)]
     obstacles: list[tuple[Box, int, float]] = []
 
     def all_segs() -> np.ndarray:
@@ -230,6 +281,7 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             obstacles.append((box, color, height))
             boxes.append(box)
             segs.append(box.segments())
+            tops.append(np.full(4, height))
             break
         else:
             return None
@@ -249,15 +301,18 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             block = cand
             boxes.append(cand)
             segs.append(cand.segments())
+            tops.append(np.zeros(4))  # the block hides nothing behind it from the test below
             break
         else:
             return None
 
     starts: list[tuple[float, float, float]] = []
+    region = spec.start_region or spec.region
+    all_tops = np.concatenate(tops)
     for _ in range(spec.start_count):
         for _ in range(spec.max_tries):
-            x, y = _uniform_point(rng, spec.region, spec.start_clearance_m)
-            yaw = float(rng.uniform(-math.pi, math.pi))
+            x, y = _uniform_point(rng, region, spec.start_clearance_m)
+            yaw = float(rng.uniform(*spec.start_yaw_rad))
             if is_free is not None and not bool(is_free(np.array([[x, y]]))[0]):
                 continue
             if point_clearance((x, y), all_segs(), boxes) < spec.start_clearance_m:
@@ -267,6 +322,15 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             others = starts + list(fixed_starts)
             if any(math.hypot(x - ox, y - oy) < 2 * spec.start_clearance_m for ox, oy, _ in others):
                 continue
+            if block is not None and spec.block_size_m is not None:
+                target = (block.cx, block.cy)
+                if spec.start_must_turn and reaches_straight((x, y, yaw), all_segs(), target, spec.block_reach_m):
+                    continue
+                if spec.start_hidden_above_m > 0:
+                    sight = np.array([[x, y, block.cx, block.cy]])
+                    crossed = segments_intersect(sight, all_segs())[0] & (all_tops > spec.start_hidden_above_m)
+                    if not crossed.any():
+                        continue
             starts.append((x, y, yaw))
             break
         else:

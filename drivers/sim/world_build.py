@@ -45,6 +45,13 @@ class _Segs:
         segs, kinds = np.vstack(self.segs), np.concatenate(self.kinds)
         return segs[kinds != SEG_MARKER]
 
+    def solid_tops(self) -> np.ndarray:
+        """Top height [m] of each segment solid() returns."""
+        if not self.segs:
+            return np.zeros(0)
+        z, kinds = np.vstack(self.z), np.concatenate(self.kinds)
+        return z[kinds != SEG_MARKER, 1]
+
     def arrays(self):
         if not self.segs:
             return np.zeros((0, 4)), np.zeros(0, np.int8), np.zeros((0, 3), np.uint8), np.zeros((0, 2))
@@ -125,9 +132,15 @@ def build_layout(world: WorldFile, seed: int) -> Layout:
             start_clearance_m=r.start_clearance_m,
             min_start_block_m=r.min_start_block_m,
             max_tries=r.max_tries,
+            start_region=r.start_region_m,
+            start_yaw_rad=(math.radians(r.start_yaw_deg[0]), math.radians(r.start_yaw_deg[1])),
+            start_must_turn=r.start_must_turn,
+            start_hidden_above_m=r.start_hidden_above_m,
+            block_reach_m=world.task.block_reach_m,
         )
         try:
-            placed = draw(spec, np.random.default_rng(seed), out.solid(), fixed_boxes, fixed_block, starts, free)
+            placed = draw(spec, np.random.default_rng(seed), out.solid(), fixed_boxes, fixed_block, starts, free,
+                          fixed_tops=out.solid_tops())
         except PlacementError as exc:
             raise WorldFileError(f"{where}: field 'random': seed {seed}: {exc}") from None
         for box, color, height in placed.obstacles:

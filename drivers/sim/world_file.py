@@ -145,8 +145,12 @@ class RandomSpecFile(_Spec):
     """Parts of the layout drawn from the seed, all gaps at least clearance_m.
 
     Obstacles are drawn first, then the block (if block = true; size and colour from
-    [block]), then `starts` start poses (replacing [[starts]]); each start is at least
-    start_clearance_m from every solid edge and min_start_block_m from the block.
+    [block]), then `starts` start poses (replacing [[starts]]) in start_region_m with a yaw in
+    start_yaw_deg; each start is at least start_clearance_m from every solid edge and
+    min_start_block_m from the block. With a block, a start is redrawn if driving straight
+    ahead from it would reach the block (start_must_turn), and, if start_hidden_above_m > 0,
+    if the block is in sight from it: the sight line must cross a solid face whose top is
+    above that height (the camera's mount height), so the robot has to search.
     """
 
     region_m: tuple[float, float, float, float] | None = Field(None, description="defaults to the world")
@@ -154,8 +158,14 @@ class RandomSpecFile(_Spec):
     obstacles: RandomObstacles = RandomObstacles()
     block: bool = False
     starts: int = Field(0, ge=0)
+    start_region_m: tuple[float, float, float, float] | None = Field(None, description="where starts are"
+                                                                     " drawn; defaults to region_m")
+    start_yaw_deg: Range = Field((-180.0, 180.0), description="range of the start heading [deg]")
     start_clearance_m: float = Field(0.5, ge=0)
     min_start_block_m: float = Field(0.0, ge=0)
+    start_must_turn: bool = Field(True, description="no start faces the block along a free straight path")
+    start_hidden_above_m: float = Field(0.0, ge=0, description="> 0: the block is hidden from every start by"
+                                        " a face reaching above this height")
     max_tries: int = Field(300, ge=1, description="draws per item before the layout is redrawn")
 
 
@@ -308,6 +318,8 @@ def _check(world: WorldFile) -> list[tuple[str, str]]:
     if r is not None:
         if r.region_m is not None:
             rect(r.region_m, "random.region_m")
+        if r.start_region_m is not None:
+            rect(r.start_region_m, "random.start_region_m")
         if r.obstacles.count[0] > r.obstacles.count[1]:
             bad.append(("random.obstacles.count", f"range {list(r.obstacles.count)} must be [low, high]"))
         x0, y0, x1, y1 = r.region_m or (0.0, 0.0, W, H)

@@ -102,10 +102,28 @@ def test_eq5_death_rate_and_floor() -> None:
     net = _net(NetworkParams(b=200, k1=0.3, k2=1.85, k3=0.5, phi=1.0))
     sel = net.select(0)
     assert net.N[:, 0] == pytest.approx(200 * sel.p2 + 0.5 * N[:, 0])
-    # a strongly negative affinity cannot make a clone count negative
+    # As printed, eq. (5) has no floor: a strongly negative affinity takes the count below 0 ...
     net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0))
-    net.select(0)
-    assert (net.N >= 0).all()
+    sel = net.select(0)
+    assert sel.p2.min() < -0.5 and net.N[:, 0] == pytest.approx(200 * sel.p2 + N[:, 0])
+    assert (net.N[:, 0] < 0).any()
+    # ... and floor_n keeps it at 0.
+    net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0, floor_n=True))
+    sel = net.select(0)
+    assert net.N[:, 0] == pytest.approx(np.maximum(200 * sel.p2 + N[:, 0], 0.0)) and (net.N >= 0).all()
+
+
+def test_selection_before_or_after_the_update() -> None:
+    # After (default): c from the N that eq. (5) has just updated; before: c as it stood.
+    after = _net(NetworkParams(b=200, k1=0.3, k2=1.85, phi=1.0))
+    c0 = after.c[:, 0].copy()
+    sel = after.select(0)
+    assert sel.concentration == pytest.approx(after.c[:, 0])
+    before = _net(NetworkParams(b=200, k1=0.3, k2=1.85, phi=1.0, select_after_update=False))
+    sel_b = before.select(0)
+    assert sel_b.concentration == pytest.approx(c0)
+    assert sel_b.chosen == int(np.argmax(c0))
+    assert before.N[:, 0] == pytest.approx(after.N[:, 0])  # the update itself is the same
 
 
 def test_rl_only_selects_highest_p_and_keeps_n() -> None:
@@ -116,12 +134,40 @@ def test_rl_only_selects_highest_p_and_keeps_n() -> None:
     net.reinforce(0, 0, -0.3)  # P_00 = 0.3 < P_10 = 0.4: the choice follows P
     assert net.P[0, 0] == pytest.approx(0.3)
     assert net.select(0).chosen == 1
-    assert net.reinforce(1, 0, 5.0) == 1.0 and net.reinforce(1, 0, -5.0) == 0.0  # P stays in [0, 1]
     assert net.difference_rate == 0.0
 
 
-def test_paper_defaults() -> None:
-    p = NetworkParams()
-    assert (p.b, p.k1, p.k2, p.k3, p.phi, p.n0, p.rho) == (200, 0.30, 1.85, 0, 25, 1000, 8)
-    with pytest.raises(ValueError, match="k3"):
-        NetworkParams(k3=2.0)
+def test_reinforcement_bounds() -> None:
+    # As printed, P has no bound: RL takes it below 0 and above 1 ...
+    net = _net(NetworkParams(phi=1.0), idiotypic=False)
+    assert net.reinforce(1, 0, 5.0) == pytest.approx(0.4 + 5.0)
+    assert net.reinforce(1, 0, -10.0) == pytest.approx(0.4 + 5.0 - 10.0)
+    # ... clip_p keeps it in [p_min, p_max].
+    net = _net(NetworkParams(phi=1.0, clip_p=True), idiotypic=False)
+    assert net.reinforce(1, 0, 5.0) == 1.0 and net.reinforce(1, 0, -5.0) == 0.0
+    net = _net(NetworkParams(phi=1.0, clip_p=True, p_min=-1.0, p_max=2.0), idiotypic=False)
+    assert net.reinforce(1, 0, 5.0) == 2.0 and net.reinforce(1, 0, -5.0) == -1.0
+    with pytest.raises(ValueError, match="p_min"):
+        NetworkParams(p_min=1.0, p_max=0.5)
+
+
+def test_an_antibody_zeroed_by_rl_still_gains_clones_when_p_is_floored() -> None:
+    # Set 2's P for antigen 0 is 0 (RL zeroed it) and it holds no idiotope, so eq. (3) leaves
+    # it alone (delta = 0) while eq. (2) stimulates it through the antigenic set's idiotope
+    # (column 1): P2 = 0 + alpha > 0 and eq. (5) adds b alpha clones at every presentation
+    # (docs/fidelity.md, W3 seed 5). Only a P below -alpha, which a floor at 0 forbids, makes
+    # its clone count fall.
+    net = ImmuneNetwork(_seq([[50] * 8] * 3), NetworkParams(), rng=np.random.default_rng(0))
+    net.P[:, :3] = [[0.6, 0.1, 0.5], [0.0, 0.3, 0.2], [0.0, 0.5, 0.4]]
+    net.P[:, 3:] = np.array([[0.5], [0.1], [0.4]])
+    net.I = idiotope(net.P)
+    assert net.I[2].sum() == 0 and net.I[0].tolist() == [0, 1, 0, 0, 0, 0, 0, 0]
+    n_before = net.N[2, 0]
+    sel = net.select(0)
+    assert sel.antigenic == 0
+    alpha = stimulation(net.P, net.I, concentrations(np.full((3, 8), 1000.0), 25.0), 0, 0.3)
+    assert sel.p2[2] == pytest.approx(alpha[2]) and alpha[2] > 0
+    assert net.N[2, 0] == pytest.approx(n_before + 200 * alpha[2])
+    net.P[2, 0] = -0.5  # unbounded RL (clip_p off): the affinity can end below zero
+    sel = net.select(0)
+    assert sel.p2[2] < 0 and net.N[2, 0] < n_before + 200 * alpha[2]

@@ -99,7 +99,7 @@ def test_a_partial_file_takes_the_defaults_and_round_trips(tmp_path: Path) -> No
 
 
 def test_a_file_reaches_the_network_and_the_behaviour_timing(tmp_path: Path) -> None:
-    p = load_params(_write(tmp_path, "[network]\nb = 50.0\np_scale = 2.0\nclip_p = false\n"
+    p = load_params(_write(tmp_path, "[network]\nb = 50.0\np_scale = 2.0\nclip_p = true\n"
                                      "[behaviour]\nturn_segment_s = 1.0\n"))
     main = MainModule(make_default_genes(), resolve_profile("pioneer-sim"), DriveLimits(0.095), params=p,
                       rng=np.random.default_rng(0))
@@ -107,8 +107,8 @@ def test_a_file_reaches_the_network_and_the_behaviour_timing(tmp_path: Path) -> 
                       rng=np.random.default_rng(0))
     assert main.network.P == pytest.approx(2.0 * base.network.P)
     assert main._segment_periods == 10 and base._segment_periods == 5
-    assert main.network.reinforce(0, 0, -5.0) < 0.0  # no clipping: P goes below 0
-    assert base.network.reinforce(0, 0, -5.0) == 0.0
+    assert main.network.reinforce(0, 0, -5.0) == 0.0  # clipped at p_min
+    assert base.network.reinforce(0, 0, -5.0) < 0.0  # the default, as printed: no bound
 
 
 def _aisc(*args: str) -> subprocess.CompletedProcess:
