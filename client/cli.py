@@ -164,6 +164,10 @@ from ais.client.ga.cli import evolve_cmd  # noqa: E402  (the GA's command, issue
 
 app.command("evolve")(evolve_cmd)
 
+from ais.client.calibrate.cli import calibrate_cmd  # noqa: E402  (issue 12)
+
+app.command("calibrate")(calibrate_cmd)
+
 
 if __name__ == "__main__":
     app()

@@ -207,7 +207,7 @@ class GaParams(_Section):
                               " line ends in 50)", ge=0, le=100)
     replace_below: float = _f(25.0, "[%] the GA's RL replaces a behaviour whose score falls below this by a"
                               " new random one", f"{IMPL}", ge=0, le=100)
-    time_limit_s: float = _f(120.0, "[s] simulated time of one evaluation; a failed run's time is"
+    time_limit_s: float = _f(300.0, "[s] simulated time of one evaluation; a failed run's time is"
                              " extrapolated from its route progress", f"{IMPL}", gt=0)
     limits: AttributeLimits = Field(default_factory=AttributeLimits, description="attribute bounds")
 

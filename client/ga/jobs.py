@@ -22,7 +22,7 @@ class EvalSettings(BaseModel):
 
     robot: str = Field("epuck", description="robot description the server simulates")
     world: str = Field("E", description="world the robot is evaluated in")
-    time_limit_s: float = Field(120.0, gt=0, description="[s] simulated time after which a run fails;"
+    time_limit_s: float = Field(300.0, gt=0, description="[s] simulated time after which a run fails;"
                                 " a failed run's task time t is this limit")
     replace_below: float = Field(25.0, ge=0, le=100, description="[%] RL replacement level: a behaviour"
                                  " whose score falls below this is replaced by a new random one")

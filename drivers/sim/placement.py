@@ -205,31 +205,70 @@ def _box_in_region(box: Box, region, is_free) -> bool:
     return is_free is None or bool(np.all(is_free(np.vstack([c, [[box.cx, box.cy]]]))))
 
 
-def straight_path_end(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> float:
-    """[m] how far a point can go along yaw from (x, y) before crossing one of segs."""
-    if len(segs) == 0:
-        return max_m
-    ray = np.array([[x, y, x + max_m * math.cos(yaw), y + max_m * math.sin(yaw)]])
-    hit = segments_intersect(ray, segs)[0]
-    if not hit.any():
-        return max_m
-    # Distance along the ray to each crossed segment: bisect on the crossing test (cheap, exact enough).
-    best = max_m
-    for seg in segs[hit]:
-        lo, hi = 0.0, max_m
-        for _ in range(30):
-            mid = (lo + hi) / 2
-            probe = np.array([[x, y, x + mid * math.cos(yaw), y + mid * math.sin(yaw)]])
-            if segments_intersect(probe, seg[None])[0, 0]:
-                hi = mid
-            else:
-                lo = mid
-        best = min(best, hi)
-    return best
-
-
 # A body this wide (the Pioneer's 0.38 m plus margin) sweeps the straight path of a start.
 _SWEEP_HALF_WIDTH_M = 0.25
+
+
+def first_hit(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> tuple[float, int]:
+    """([m] distance, index into segs) of the first segment a ray from (x, y) along yaw meets; (max_m, -1) if none."""
+    segs = np.asarray(segs, float).reshape(-1, 4)
+    if len(segs) == 0:
+        return max_m, -1
+    dx, dy = math.cos(yaw), math.sin(yaw)
+    ax, ay = segs[:, 0] - x, segs[:, 1] - y
+    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
+    den = dx * ey - dy * ex
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ax * ey - ay * ex) / den
+        u = (ax * dy - ay * dx) / den
+    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
+    if not ok.any():
+        return max_m, -1
+    i = int(np.flatnonzero(ok)[np.argmin(t[ok])])
+    return float(min(max_m, t[i])), i
+
+
+# A start "faces squarely" when the ray straight ahead meets a flat face within this angle of
+# its normal, and rays either side of the body meet the same face: driving straight, the
+# robot then stops against it instead of sliding along it (which can carry it to the goal).
+SQUARE_DEG = 10.0
+
+
+def faces_squarely(pose: tuple[float, float, float], segs: np.ndarray, avoid: set[int] = frozenset()) -> bool:
+    """Whether driving straight ahead from pose ends head-on against one face (not one in avoid)."""
+    x, y, yaw = pose
+    t, i = first_hit(x, y, yaw, segs)
+    if i < 0 or i in avoid:
+        return False
+    seg = np.asarray(segs, float).reshape(-1, 4)[i]
+    ex, ey = seg[2] - seg[0], seg[3] - seg[1]
+    cos_incidence = abs(math.cos(yaw) * ey - math.sin(yaw) * ex) / math.hypot(ex, ey)  # |heading . normal|
+    if cos_incidence < math.cos(math.radians(SQUARE_DEG)):
+        return False
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    for k in (-_SWEEP_HALF_WIDTH_M, _SWEEP_HALF_WIDTH_M):
+        _, j = first_hit(x + k * nx, y + k * ny, yaw, segs)
+        if j != i:
+            return False
+    return True
+
+
+def straight_path_end(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> float:
+    """[m] how far a point can go along yaw from (x, y) before it meets one of segs (max_m if none)."""
+    segs = np.asarray(segs, float).reshape(-1, 4)
+    if len(segs) == 0:
+        return max_m
+    dx, dy = math.cos(yaw), math.sin(yaw)
+    ax, ay = segs[:, 0] - x, segs[:, 1] - y
+    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
+    den = dx * ey - dy * ex  # cross(d, e): 0 for a segment parallel to the ray
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ax * ey - ay * ex) / den  # distance along the ray
+        u = (ax * dy - ay * dx) / den  # position along the segment, 0..1
+    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
+    return float(min(max_m, t[ok].min())) if ok.any() else max_m
+
+
 
 
 def reaches_straight(pose: tuple[float, float, float], segs: np.ndarray, target: tuple[float, float],
@@ -322,6 +361,14 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             others = starts + list(fixed_starts)
             if any(math.hypot(x - ox, y - oy) < 2 * spec.start_clearance_m for ox, oy, _ in others):
                 continue
+            if spec.start_must_turn:
+                # Ahead of the start, a face met squarely (never the block): driving straight
+                # ends against it, so every way to the goal begins with a turn.
+                segs_now = all_segs()
+                block_edges = set(range(len(segs_now) - 4, len(segs_now))) if (
+                    block is not None and spec.block_size_m is not None) else set()
+                if not faces_squarely((x, y, yaw), segs_now, block_edges):
+                    continue
             if block is not None and spec.block_size_m is not None:
                 target = (block.cx, block.cy)
                 if spec.start_must_turn and reaches_straight((x, y, yaw), all_segs(), target, spec.block_reach_m):

@@ -90,6 +90,8 @@ _KIND = {"wall": SEG_WALL, "obstacle": SEG_OBSTACLE, "block": SEG_BLOCK}
 def build_layout(world: WorldFile, seed: int) -> Layout:
     """The concrete Layout of a world for a seed: fixed parts as written, [random] drawn."""
     where = str(world.source_path or world.name)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"world {world.name}: seed {seed!r} must be a non-negative integer")
     out = _Segs()
     fixed_boxes: list[Box] = []
     for wall in world.walls:

@@ -147,10 +147,12 @@ class RandomSpecFile(_Spec):
     Obstacles are drawn first, then the block (if block = true; size and colour from
     [block]), then `starts` start poses (replacing [[starts]]) in start_region_m with a yaw in
     start_yaw_deg; each start is at least start_clearance_m from every solid edge and
-    min_start_block_m from the block. With a block, a start is redrawn if driving straight
-    ahead from it would reach the block (start_must_turn), and, if start_hidden_above_m > 0,
-    if the block is in sight from it: the sight line must cross a solid face whose top is
-    above that height (the camera's mount height), so the robot has to search.
+    min_start_block_m from the block. With start_must_turn, a start faces a wall or an
+    obstacle squarely (the ray ahead meets one face within 10 degrees of its normal, and so do
+    rays either side of the body), never the block, so that driving straight ahead ends
+    against that face: every way to the goal begins with a turn. If start_hidden_above_m > 0,
+    a start is also redrawn if the block is in sight from it: the sight line must cross a solid
+    face whose top is above that height (the camera's mount height), so the robot has to search.
     """
 
     region_m: tuple[float, float, float, float] | None = Field(None, description="defaults to the world")
@@ -163,7 +165,7 @@ class RandomSpecFile(_Spec):
     start_yaw_deg: Range = Field((-180.0, 180.0), description="range of the start heading [deg]")
     start_clearance_m: float = Field(0.5, ge=0)
     min_start_block_m: float = Field(0.0, ge=0)
-    start_must_turn: bool = Field(True, description="no start faces the block along a free straight path")
+    start_must_turn: bool = Field(True, description="every start faces a wall or obstacle squarely, never the block")
     start_hidden_above_m: float = Field(0.0, ge=0, description="> 0: the block is hidden from every start by"
                                         " a face reaching above this height")
     max_tries: int = Field(300, ge=1, description="draws per item before the layout is redrawn")

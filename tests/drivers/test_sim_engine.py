@@ -154,9 +154,11 @@ def test_close_removes_the_bodies() -> None:
     assert len(eng.space.bodies) < n and eng.robots == {}
 
 
-@pytest.mark.parametrize("world, platform, sees_blobs", [("W2", "pioneer", True), ("E", "epuck", True),
-                                                         ("W4", "pioneer", False)])
-def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform: str, sees_blobs: bool) -> None:
+# B1's signs are in sight from its starts; E's seed 4 start sees one after the drive below.
+@pytest.mark.parametrize("world, platform, seed, sees_blobs", [("B1", "pioneer", 3, True), ("E", "epuck", 4, True),
+                                                               ("W4", "pioneer", 3, False)])
+def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform: str, seed: int,
+                                                            sees_blobs: bool) -> None:
     # The server packs the engine's bodies without building models; a body whose field
     # order, names or types (an int where the model has a float, a numpy scalar) differ
     # from the model's dump gives other bytes than encode() and fails here.
@@ -167,7 +169,7 @@ def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform
     from ais.drivers.sim.world_build import build_layout
     from ais.drivers.sim.world_file import load_world
 
-    eng = Engine(build_layout(load_world(world), 3), [RobotSlot("r", resolve_robot(platform))], seed=3)
+    eng = Engine(build_layout(load_world(world), seed), [RobotSlot("r", resolve_robot(platform))], seed=seed)
     seen = {"blobs": 0, "complete_none": 0}
     cmds = [Position2dCmd(vx=0.3, va=0.0)] * 60 + [Position2dCmd(vx=0.0, va=1.0)] * 20 + [
         Position2dCmd(vx=0.2, va=0.0, state=MotorState.OFF)] * 5 + [Position2dCmd(vx=-0.1, va=-0.4)] * 30

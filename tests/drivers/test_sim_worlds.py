@@ -21,6 +21,9 @@ from ais.drivers.sim.world_file import WorldFileError, builtin_worlds, load_worl
 
 BUILTIN = sorted(builtin_worlds())
 MAZES = [n for n in BUILTIN if load_world(n).task.kind == "reach_zone"]
+# Mazes whose door signs are in sight from everywhere (B1); in W1, W2 and E the robot must
+# search for them (tests/drivers/test_sim_world_tasks.py).
+SIGNPOSTED = ["B1"]
 SEEDED = ["W3", "W4"]
 
 
@@ -114,8 +117,9 @@ def test_maze_is_followable_but_not_straight(name: str) -> None:
     for x, y, _ in lay.starts:
         # A straight drive to the finish hits a wall...
         assert segments_intersect(np.array([[x, y, zx, zy]]), solid).any()
-        # ...but the seen side of some marker is in sight from the start.
-        assert any(_in_sight(np.array([[x, y]]), m, solid)[0] for m in markers)
+        # ...but, in a signposted maze, the seen side of some marker is in sight from the start.
+        if name in SIGNPOSTED:
+            assert any(_in_sight(np.array([[x, y]]), m, solid)[0] for m in markers)
     # Every target marker is a door sign (one-sided: a back panel) or hangs just in front of
     # a wall face (its seen side), which hides it from behind.
     for seg, back in zip(markers, backs):
@@ -153,13 +157,15 @@ def test_door_signs_lead_through_doorways(name: str) -> None:
         # ...which it fills (each end near a jamb), so its middle is the doorway's middle...
         ends = np.vstack([seg[:2], seg[2:]])
         assert np.all(point_segment_distance(ends, solid).min(axis=1) <= 0.25 * length), f"sign {seg}"
-        # ...and once through, the seen side of another marker is in sight (over low pillars).
-        beyond = (mid - 3 * radius * n)[None]
-        others = [m for m in markers if not np.array_equal(m, seg)]
-        assert any(_in_sight(beyond, m, hiding)[0] for m in others), f"nothing to follow after sign {seg}"
+        # ...and, signposted, once through the seen side of another marker is in sight (over
+        # low pillars).
+        if name in SIGNPOSTED:
+            beyond = (mid - 3 * radius * n)[None]
+            others = [m for m in markers if not np.array_equal(m, seg)]
+            assert any(_in_sight(beyond, m, hiding)[0] for m in others), f"nothing to follow after sign {seg}"
 
 
-@pytest.mark.parametrize("name", MAZES)
+@pytest.mark.parametrize("name", SIGNPOSTED)
 def test_a_marker_is_in_sight_from_everywhere(name: str) -> None:
     # From every place the robot fits (a grid, 1/60 of the world apart), turning on the
     # spot brings the seen side of some target marker into view within the camera's range:
@@ -297,11 +303,11 @@ def test_seeded_layout_keeps_clearances(name: str, seed: int) -> None:
 
 def test_impossible_random_section_is_named(tmp_path: Path) -> None:
     # Too many boxes for the pen's area: refused when the file is read.
-    path = _variant(tmp_path, "W4", "count = [4, 6]", "count = [60, 60]")
+    path = _variant(tmp_path, "W4", "count = [5, 7]", "count = [60, 60]")
     with pytest.raises(WorldFileError, match=r"W4\.toml: field 'random\.obstacles\.count': 60 boxes"):
         load_world(str(path))
     # Fits by area but not with one try an item: refused when the seed is drawn.
-    path = _variant(tmp_path, "W4", "count = [4, 6]", "count = [14, 14]", name="W4b.toml")
+    path = _variant(tmp_path, "W4", "count = [5, 7]", "count = [14, 14]", name="W4b.toml")
     path.write_text(path.read_text().replace("[random]\n", "[random]\nmax_tries = 1\n"))
     with pytest.raises(WorldFileError, match=r"W4b\.toml: field 'random': seed 3: could not place"):
         build_layout(load_world(str(path)), 3)
@@ -339,23 +345,25 @@ def _variant(tmp_path: Path, base: str, old: str, new: str, name: str | None = N
 @pytest.mark.parametrize(
     "old, new, expect",
     [
-        ("size_m = [12.0, 9.0]", 'size_m = "big"', r"W2\.toml: field 'size_m'"),
+        ("size_m = [12.0, 4.5]", 'size_m = "big"', r"W2\.toml: field 'size_m'"),
         ("[[walls]]\n", "[[wals]]\n", r"W2\.toml: unknown key 'wals' \(did you mean 'walls'\?\)"),
         ('kind = "reach_zone"', 'kindd = "reach_zone"', r"unknown key 'task\.kindd' \(did you mean 'kind'\?\)"),
         (
-            "points_m = [[4.0, 0.0], [4.0, 2.8]]\nheight_m",
-            "points_m = [[4.0, 0.0], [4.0, 2.8]]\nheigth_m",
-            r"unknown key 'walls\.3\.heigth_m' \(did you mean 'height_m'\?\)",
+            "points_m = [[4.0, 0.0], [4.0, 0.4]]\nheight_m",
+            "points_m = [[4.0, 0.0], [4.0, 0.4]]\nheigth_m",
+            r"unknown key 'walls\.2\.heigth_m' \(did you mean 'height_m'\?\)",
         ),
         ("target_color = 0x0000FF", "target_color = 0x1000000", r"field 'task\.target_color': colour 0x1000000 is outside"),
         ("target_color = 0x0000FF", "target_color = 1.5", r"field 'task\.target_color'"),
         (
-            "points_m = [[4.0, 0.0], [4.0, 2.8]]",
+            "points_m = [[4.0, 0.0], [4.0, 0.4]]",
             "points_m = [[4.0, 0.0], [4.0, 12.8]]",
-            r"W2\.toml: field 'walls\.3\.points_m': point \[4\.0, 12\.8\] is outside the world",
+            r"W2\.toml: field 'walls\.2\.points_m': point \[4\.0, 12\.8\] is outside the world",
         ),
-        ("zone_m = [0.2, 4.7, 1.8, 6.3]", "zone_m = [0.2, 4.7, 13.8, 6.3]", r"field 'task\.zone_m'"),
-        ("zone_m = [0.2, 4.7, 1.8, 6.3]", "", r"field 'task\.zone_m': kind 'reach_zone' needs zone_m"),
+        ("zone_m = [10.4, 0.2, 11.8, 1.8]", "zone_m = [10.4, 0.2, 13.8, 1.8]", r"field 'task\.zone_m'"),
+        ("zone_m = [10.4, 0.2, 11.8, 1.8]", "", r"field 'task\.zone_m': kind 'reach_zone' needs zone_m"),
+        ("start_region_m = [0.3, 2.5, 2.1, 4.2]", "start_region_m = [0.3, 2.5, 12.1, 4.2]",
+         r"W2\.toml: field 'random\.start_region_m'"),
         ("z_m = [0.1, 0.5]", "z_m = [0.5, 0.1]", r"field 'markers\.0\.z_m'"),
         ("back_color = 0xB4B4B4", "back_color = 0x0000FF",
          r"W2\.toml: field 'markers\.0\.back_color': 0x0000ff is the marker's own colour"),
@@ -395,9 +403,12 @@ def test_floorplan_relative_to_world_file(tmp_path: Path) -> None:
 
 def test_e_route_is_world_data_from_its_start_to_its_finish() -> None:
     """The GA's progress measure reads the route from the world, not from client code."""
-    lay = build_layout(load_world("E"), 0)
-    assert len(lay.route_m) == 5
-    assert lay.route_m[0] == pytest.approx(lay.starts[0][:2])
+    world = load_world("E")
+    lay = build_layout(world, 0)
+    assert len(lay.route_m) == 4
+    # The route starts in the middle of the start region (the start is drawn from the seed).
+    x0, y0, x1, y1 = world.random.start_region_m  # type: ignore[union-attr]
+    assert lay.route_m[0] == pytest.approx(((x0 + x1) / 2, (y0 + y1) / 2), abs=0.01)
     x0, y0, x1, y1 = lay.zone
     assert x0 - 0.1 <= lay.route_m[-1][0] <= x1 + 0.1 and y0 <= lay.route_m[-1][1] <= y1
 
@@ -405,7 +416,8 @@ def test_e_route_is_world_data_from_its_start_to_its_finish() -> None:
 def test_a_one_point_route_is_rejected(tmp_path) -> None:
     text = builtin_worlds()["E"].read_text()
     bad = tmp_path / "e_bad.toml"
-    bad.write_text(text.replace("route_m = [[0.15, 0.15], [0.75, 0.40], [1.25, 0.60], [0.75, 1.00], [0.12, 0.90]]",
-                                "route_m = [[0.15, 0.15]]"))
+    old = "route_m = [[0.33, 0.86], [0.667, 0.19], [1.333, 1.01], [1.87, 0.17]]"
+    assert old in text
+    bad.write_text(text.replace(old, "route_m = [[0.33, 0.86]]"))
     with pytest.raises(WorldFileError, match=r"e_bad.toml: field 'task.route_m'"):
         load_world(str(bad))

@@ -15,7 +15,7 @@ from ais.server.hosting import open_host
 from ais.server.host import DeviceHost
 from ais.server.node import Node
 
-WORLD = "W1"  # Pioneer rooms; every start has metres of free floor ahead
+WORLD = "B1"  # Pioneer rooms with fixed starts, each with metres of free floor ahead
 
 
 def free_endpoint() -> str:

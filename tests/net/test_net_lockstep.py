@@ -28,7 +28,7 @@ def client(node):
 def test_connect_reports_the_world(node, client):
     info = client.world_info()
     assert client.lockstep and info.mode is TimeMode.LOCKSTEP
-    assert info.world == "W1" and info.period_s == pytest.approx(0.1)
+    assert info.world == "B1" and info.period_s == pytest.approx(0.1)
     assert [r.name for r in info.robots] == ["pioneer"]
     assert info.robots[0].platform == "pioneer" and info.robots[0].driver == "sim"
 
