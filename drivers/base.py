@@ -22,18 +22,19 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from ais.proto.codec import Body, dump, from_body
 from ais.proto.common import Ack, DeviceAddr, Interface, Pose2d, Stamp
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
-from ais.proto.sim import RobotInfo, TaskInfo
+from ais.proto.sim import RobotInfo, TaskInfo, WorldMap
 
 if TYPE_CHECKING:
     from pydantic import BaseModel
 
     from ais.drivers.description import RobotDescription
+    from ais.drivers.robot_backend import RobotBackend
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,15 @@ class WorldDriver(HostedDriver):
     def task_bodies(self) -> dict[str, Body]:
         """Per robot: a TaskState body (progress, contacts, path length, ground-truth pose)."""
 
+    def world_map(self) -> WorldMap | None:
+        """The world's geometry for viewers (``sim/req/map``); None if this world has none."""
+        return None
+
+    def reset_task(self) -> None:
+        """Start the task over where the robots stand (not complete, no contacts, no path),
+        leaving the world as it is. A world that cannot says so (ValueError)."""
+        raise ValueError(f"world {self.world_name!r} cannot start its task over without a reset")
+
     def sample(self, stamp: Stamp) -> dict[DeviceAddr, "BaseModel"]:
         """:meth:`sample_bodies` validated (a world driver builds bodies first)."""
         return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
@@ -176,6 +186,34 @@ class Driver(ABC):
     def worlds(self) -> list[tuple[str, str]]:
         """The built-in worlds (name, description) of a driver that owns worlds."""
         return []
+
+    # ---- emulated firmware (``aisd emulate``): hardware protocols served from a world ---------
+
+    def robot_backend(self, robot: "RobotDescription", *, world: str, seed: int = 0) -> "RobotBackend":
+        """One robot in this driver's world, for an emulated firmware to move and read.
+
+        Only a driver that owns worlds has one; the others raise ValueError.
+        """
+        raise ValueError(f"driver {self.name!r} owns no world to put an emulated robot in")
+
+    def emulator(self, backend: "RobotBackend") -> "Emulator":
+        """The robot side of this driver's hardware protocol on a new pseudo-terminal, over
+        ``backend``; not started. Only a hardware driver has one; the others raise ValueError."""
+        raise ValueError(f"driver {self.name!r} has no hardware protocol to emulate")
+
+
+class Emulator(Protocol):
+    """An emulated robot firmware serving a pseudo-terminal (what :meth:`Driver.emulator` gives)."""
+
+    @property
+    def path(self) -> str:
+        """The port a driver opens (``/dev/pts/N``)."""
+
+    def start(self) -> Any:
+        """Serve on a thread."""
+
+    def stop(self) -> None:
+        """Stop serving and close the pty."""
 
 
 class DriverNotFound(LookupError):

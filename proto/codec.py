@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3  # 3: device host (WorldInfo without a world, task state), control ownership, reset_task
 """Bumped whenever a message changes incompatibly; both sides refuse a mismatch."""
 
 _REGISTRY: dict[str, type[BaseModel]] = {}
@@ -28,11 +28,12 @@ Body = dict[str, Any]
 class DecodeError(ValueError):
     """A payload that is not a valid message: names the key, and the field where known."""
 
-    def __init__(self, key: str, reason: str, *, version: int | None = None) -> None:
+    def __init__(self, key: str, reason: str, *, version: int | None = None, kind: str = "") -> None:
         super().__init__(f"bad message on '{key}': {reason}")
         self.key = key
         self.reason = reason
         self.version = version
+        self.kind = kind or reason  # what went wrong, without the values: for counting per kind
 
 
 def register(name: str, *, binary: bool = False):
@@ -99,9 +100,9 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
     try:
         env = msgpack.unpackb(bytes(payload), raw=False, strict_map_key=True)
     except Exception as exc:  # msgpack raises several unrelated types
-        raise DecodeError(key, f"not msgpack ({type(exc).__name__}: {exc})") from None
+        raise DecodeError(key, f"not msgpack ({type(exc).__name__}: {exc})", kind="not msgpack") from None
     if not isinstance(env, dict) or "v" not in env or "t" not in env or "b" not in env:
-        raise DecodeError(key, "not an envelope: expected a map with keys v, t, b")
+        raise DecodeError(key, "not an envelope: expected a map with keys v, t, b", kind="not an envelope")
     version = env["v"]
     if version != SCHEMA_VERSION:
         raise DecodeError(
@@ -109,18 +110,19 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
             f"schema version mismatch: got {version!r}, this side speaks {SCHEMA_VERSION}"
             " (upgrade the older of server and client)",
             version=version if isinstance(version, int) else None,
+            kind="schema version",
         )
     want = _NAMES.get(expect)
     if env["t"] != want:
-        raise DecodeError(key, f"expected message type '{want}', got {env['t']!r}")
+        raise DecodeError(key, f"expected message type '{want}', got {env['t']!r}", kind="message type")
     try:
         return from_body(expect, env["b"])
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"]) or "(body)"
-        raise DecodeError(key, f"field '{where}': {first['msg']}") from None
+        raise DecodeError(key, f"field '{where}': {first['msg']}", kind=f"field '{where}'") from None
     except Exception as exc:
-        raise DecodeError(key, f"body: {exc}") from None
+        raise DecodeError(key, f"body: {exc}", kind="body") from None
 
 
 def peek_type(payload: bytes) -> Any:
@@ -130,3 +132,24 @@ def peek_type(payload: bytes) -> Any:
         return env.get("t") if isinstance(env, dict) else None
     except Exception:
         return None
+
+
+def registered() -> dict[str, type[BaseModel]]:
+    """Every wire name registered so far and its message type (a copy; import the interface
+    modules first to have them all)."""
+    return dict(_REGISTRY)
+
+
+def decode_any(payload: bytes | bytearray | memoryview, *, key: str = "?") -> BaseModel:
+    """Decode an envelope of whichever registered type it names (DecodeError if none)."""
+    name = peek_type(bytes(payload))
+    cls = _REGISTRY.get(name) if isinstance(name, str) else None
+    if cls is None:
+        if name is None:
+            return decode(payload, _AnyProbe, key=key)  # raises the precise envelope error
+        raise DecodeError(key, f"unknown message type {name!r}")
+    return decode(payload, cls, key=key)
+
+
+class _AnyProbe(BaseModel):
+    """Never registered: decoding to it reports what is wrong with a non-envelope."""

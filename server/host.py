@@ -19,7 +19,7 @@ from ais.drivers.base import HostedDriver, Request, WorldDriver
 from ais.proto.codec import Body
 from ais.proto.common import DeviceAddr, Interface, Stamp
 from ais.proto.position2d import Position2dCmd
-from ais.proto.sim import RobotInfo, TimeMode, WorldInfo
+from ais.proto.sim import RobotInfo, TaskState, TimeMode, WorldInfo, WorldMap
 
 log = logging.getLogger("ais.server")
 
@@ -109,9 +109,16 @@ class DeviceHost:
             raise ValueError("this server hosts no world (its drivers drive real robots): nothing to reset")
         self.world.reset(seed)
 
+    def reset_task(self) -> None:
+        """Start the world's task over where the robots stand; without a world there is none."""
+        if self.world is None:
+            raise ValueError("this server hosts no world (its drivers drive real robots): no task to reset")
+        self.world.reset_task()
+
     def sample_bodies(self) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
         """Every device's data now, stamped with the host's clock."""
-        stamp = Stamp(time_s=self.time_s, seq=self.seq)
+        # Built unvalidated (a clock's time and count are valid by construction): once a step.
+        stamp = Stamp.model_construct(time_s=self.time_s, seq=self.seq)
         if self._one is not None:
             return self._one.sample_bodies(stamp)
         out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
@@ -135,7 +142,17 @@ class DeviceHost:
             time_s=self.time_s,
             robots=self.robots,
             task=w.task() if w is not None else None,
+            tasks={name: TaskState.model_validate(body) for name, body in self.task_bodies().items()},
+            seq=self.seq,
         )
+
+    def world_map(self) -> WorldMap:
+        """What ``sim/req/map`` answers: the world's geometry (ValueError without a world or
+        when its driver cannot draw it)."""
+        m = self.world.world_map() if self.world is not None else None
+        if m is None:
+            raise ValueError("this server hosts no world with a map (its drivers drive real robots)")
+        return m
 
     def close(self) -> None:
         """Stop the robots, then close every driver (each even if another fails)."""

@@ -47,12 +47,15 @@ from ais.proto.position2d import MotorState
 from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, move_this_thread_off, pin_this_thread
 from ais.proto.sim import (
     InfoReq,
+    MapReq,
     ResetReq,
+    ResetTaskReq,
     ServerStats,
     StatsReq,
     StepReq,
     TimeMode,
     WorldInfo,
+    WorldMap,
     clock_payload,
     frame_payload,
 )
@@ -269,6 +272,7 @@ class Node:
             self.host.close()  # stops every base first; a failing driver does not block shutdown
         finally:
             self._undeclare_and_close()
+            self._badlog.flush()  # what the rate limit held back, per kind, is not lost
 
     # ---- main loops ---------------------------------------------------------------------
 
@@ -451,9 +455,10 @@ class Node:
             return
         if not self.control.command_allowed(addr, client):
             holder = self.control.holder_of(addr)
-            self._badlog.warning(
-                f"command on '{key}' from {self.control.describe(client)} refused: control is held by"
-                f" {self.control.describe(holder or b'')}", kind="control-refused")
+            why = (f"control is held by {self.control.describe(holder)}" if holder is not None
+                   else "that client has disconnected")  # a late command of a departed client
+            self._badlog.warning(f"command on '{key}' from {self.control.describe(client)} refused: {why}",
+                                 kind="control-refused")
             return
         try:
             self.host.command(addr, cmd)
@@ -468,7 +473,7 @@ class Node:
 
     def _bad(self, exc: DecodeError) -> None:
         self.stats.decode_errors += 1
-        self._badlog.warning(str(exc))
+        self._badlog.warning(str(exc), kind=f"{exc.key}: {exc.kind}")  # e.g. one key's NaN speeds
 
     # ---- requests ---------------------------------------------------------------------
 
@@ -522,6 +527,10 @@ class Node:
         decode(raw, InfoReq, key=key)  # the request carries nothing, but must be one
         return self.world_info()
 
+    def _on_map(self, raw: bytes, key: str) -> WorldMap:
+        decode(raw, MapReq, key=key)
+        return self.host.world_map()
+
     def _reset(self, req: ResetReq) -> Ack:
         host = self.host
         seed = (host.world.seed if host.world is not None else 0) if req.seed is None else req.seed
@@ -534,6 +543,13 @@ class Node:
         if self._schedule is not None:
             self._schedule.restart()
         return Ack()
+
+    def _on_reset_task(self, raw: bytes, key: str) -> WorldInfo:
+        """Start the task over where the robots stand; the reply is the info after it (its
+        ``seq`` is the last step with the old task state: later frames carry the new one)."""
+        decode(raw, ResetTaskReq, key=key)
+        self.host.reset_task()
+        return self.world_info()
 
     # ---- declarations -----------------------------------------------------------------
 
@@ -580,7 +596,9 @@ class Node:
             k.sim_frame, congestion_control=block, express=True, allowed_destination=remote))
         queryable(k.sim_req("info"), self._on_info)
         queryable(k.sim_req("reset"), lambda raw, key: self._reset(decode(raw, ResetReq, key=key)))
+        queryable(k.sim_req("reset_task"), self._on_reset_task)
         queryable(k.sim_req("stats"), self._on_stats)
+        queryable(k.sim_req("map"), self._on_map)
 
         def on_client(sample: zenoh.Sample) -> None:  # on Zenoh's thread: hand over, in order
             self._client_events.put((sample.kind == zenoh.SampleKind.PUT, str(sample.key_expr)))

@@ -95,6 +95,7 @@ class MainModule:
         self._last_antigen: Antigen | None = None
         self.antigen: Antigen | None = None
         self.collisions = 0  # onsets of antigens 6-8
+        self.collision_presentations = 0  # selections made for antigens 6-8 (each presentation)
         self.antigen_counts = np.zeros(8, dtype=int)  # periods per antigen
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
@@ -150,6 +151,7 @@ class MainModule:
 
     def _select(self, perc: Perception, antigen: Antigen) -> None:
         sel = self.network.select(antigen.index)
+        self.collision_presentations += int(antigen.is_collision)
         gene = self.genes.sets[sel.chosen][antigen.index]
         self._running = _Running(
             selection=sel,

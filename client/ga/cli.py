@@ -21,9 +21,11 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from pydantic import ValidationError
 
 from ais.client.ga.evolve import EvolveConfig, Progress, canonical_command, checkpoint_path_for, evolve
 from ais.client.ga.jobs import EvalSettings
+from ais.client.stopsignals import exit_code, stop_on_signals
 
 # What a user can get wrong (a RuntimeError is an evaluation that could not run, e.g. an
 # unknown world the server refuses); anything else is a bug and keeps its traceback.
@@ -35,6 +37,29 @@ def _fail(exc: BaseException) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+# EvolveConfig field -> the option that sets it (for errors that name what the user typed)
+_OPTIONS = {
+    "populations": "--populations", "size": "--size", "mutation": "--mutation", "generations": "--generations",
+    "seed": "--seed", "patience": "--patience", "complete_fraction": "--complete-fraction",
+    "eval.robot": "--robot", "eval.world": "--world", "eval.time_limit_s": "--time-limit",
+    "robot": "--robot", "world": "--world", "time_limit_s": "--time-limit",  # EvalSettings on its own
+}
+
+
+def _option_error(exc: ValidationError) -> ValueError:
+    """The first problem pydantic found, as ``--option value: what is wrong``."""
+    err = exc.errors()[0]
+    field = ".".join(str(p) for p in err["loc"])
+    what = err["msg"].removeprefix("Value error, ")
+    return ValueError(f"{_OPTIONS.get(field, field)} {err.get('input')!r}: {what[:1].lower()}{what[1:]}")
+
+
+def _default_workers() -> int:
+    # A worker's client and server wait on each other every step, so one worker more than
+    # cores fills those gaps (bench/bench_evolve.py measured 2 -> 3 workers on 2 cores: +8 %).
+    return (os.cpu_count() or 1) + 1
+
+
 class _Bars:
     """One rich progress bar per population on stderr; one line per generation if not a terminal."""
 
@@ -44,12 +69,13 @@ class _Bars:
         if not enabled:
             return
         from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
         from rich.progress import Progress as RichProgress
 
+        # The ETA is against the generation cap: a population that converges ends sooner.
         self._progress = RichProgress(
             TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-            console=Console(stderr=True), transient=False,
+            TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True), transient=False,
         )
         self._cap, self._size = cap, size
         self._tasks = [self._progress.add_task(f"pop {p + 1}", total=cap * size) for p in range(n)]
@@ -89,9 +115,12 @@ def evolve_cmd(
     generations: Annotated[Optional[int], typer.Option("--generations", help="cap on generations per population [10]")]
     = None,
     seed: Annotated[int, typer.Option("--seed", help="seed of the whole evolution")] = 0,
-    workers: Annotated[int, typer.Option("--workers", help="evaluation processes (default: CPU count + 1)")] = 0,
+    workers: Annotated[
+        Optional[int],
+        typer.Option("--workers", help=f"evaluation processes [default: CPU count + 1, here {_default_workers()}]"),
+    ] = None,
     time_limit: Annotated[
-        Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [120]")
+        Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [300]")
     ] = None,
     patience: Annotated[
         Optional[int], typer.Option("--patience", help="generations in a row that must mostly complete [2]")
@@ -123,25 +152,32 @@ def evolve_cmd(
             eval=EvalSettings(robot=robot, world=world, time_limit_s=pick(time_limit, ga.time_limit_s),
                               replace_below=ga.replace_below, controller=ctrl),
         )
+    except ValidationError as exc:
+        raise _fail(_option_error(exc)) from None
     except ValueError as exc:
         raise _fail(exc) from None
     generations, populations, size = cfg.generations, cfg.populations, cfg.size
-    # A worker's client and server wait on each other every step, so one worker more than
-    # cores fills those gaps (bench/bench_evolve.py measured 2 -> 3 workers on 2 cores: +8 %).
-    n_workers = workers or (os.cpu_count() or 1) + 1
+    if workers is not None and workers < 1:
+        raise _fail(ValueError(f"--workers {workers}: must be >= 1 (leave it out for CPU count + 1)"))
+    n_workers = workers if workers is not None else _default_workers()
+    for opt, path in (("--out", out), ("--checkpoint", checkpoint)):
+        if path is not None and (path.is_dir() or not path.parent.is_dir()):
+            why = "is a directory" if path.is_dir() else f"no directory {path.parent} to write it in"
+            raise _fail(ValueError(f"{opt} {path}: {why}"))
     header = f"Evolved by: {canonical_command(cfg, out.name, params.name if params is not None else None)}"
     if params is not None:
         header += f"\nparams sha256 {ctrl.digest()}"
-    bars = _Bars(populations, generations, size, enabled=sys.stderr.isatty())
+    bars = _Bars(populations, generations, size, enabled=sys.stderr.isatty() and not as_json)
     ckpt = checkpoint or checkpoint_path_for(out)
     resume_hint = f"; the checkpoint {ckpt} keeps every finished generation: rerun with --resume"
     try:
-        summary = evolve(cfg, out, workers=n_workers, checkpoint=checkpoint, resume=resume,
-                         progress=bars, header=header)
-    except KeyboardInterrupt:
+        with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C (the checkpoint is kept)
+            summary = evolve(cfg, out, workers=n_workers, checkpoint=checkpoint, resume=resume,
+                             progress=bars, header=header)
+    except KeyboardInterrupt as exc:
         bars.close()
         typer.echo("aisc evolve: interrupted" + (resume_hint if ckpt.exists() else ""), err=True)
-        raise typer.Exit(code=130) from None
+        raise typer.Exit(code=exit_code(exc)) from None
     except _USER_ERRORS as exc:
         bars.close()
         if isinstance(exc, RuntimeError) and ckpt.exists():

@@ -14,12 +14,14 @@ from pydantic import BaseModel
 
 from ais.drivers.base import Request, RobotSpec, WorldDriver, standard_requests
 from ais.drivers.sim.engine import Engine, RobotSlot
+from ais.drivers.sim.start_check import check_starts
 from ais.drivers.sim.world_build import build_layout
 from ais.drivers.sim.world_file import WorldFile
+from ais.drivers.sim.worldmap import world_map
 from ais.proto.codec import Body
 from ais.proto.common import DeviceAddr, Interface, Stamp
 from ais.proto.position2d import Position2dCmd
-from ais.proto.sim import RobotInfo, TaskInfo
+from ais.proto.sim import RobotInfo, TaskInfo, WorldMap
 
 DRIVER_NAME = "sim"
 
@@ -36,7 +38,9 @@ class SimWorld(WorldDriver):
         self._engine = self._build(self._seed)
 
     def _build(self, seed: int) -> Engine:
-        return Engine(build_layout(self.world, seed), self._slots, seed=seed, period_s=self.world.period_s)
+        layout = build_layout(self.world, seed)
+        check_starts(layout, [(s.name, s.description.body.bounding_radius_m) for s in self._slots])
+        return Engine(layout, self._slots, seed=seed, period_s=self.world.period_s)
 
     @property
     def engine(self) -> Engine:
@@ -131,6 +135,14 @@ class SimWorld(WorldDriver):
         old, self._engine, self._seed = self._engine, new, int(seed)
         old.close()
 
+    def world_map(self) -> WorldMap:
+        """The geometry of the layout of this seed (``sim/req/map``)."""
+        return world_map(self._engine.layout)
+
     def task_bodies(self) -> dict[str, Body]:
         """Per robot: TaskState bodies of this step."""
         return self._engine.task_bodies()
+
+    def reset_task(self) -> None:
+        """Start the task over where the robots stand; the world stays as it is."""
+        self._engine.reset_task()

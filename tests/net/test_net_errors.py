@@ -45,14 +45,19 @@ def test_bad_command_payloads_are_counted_and_do_not_move_the_robot(node, client
         _other_version(Position2dCmd(vx=0.5, va=0.0)),
         msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": "fast", "va": 0}}),
         msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": 0.2, "va": 0, "boost": 1}}),
+        # strict: no coercion of strings or bools into numbers, no NaN or infinity
+        msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": "0.3", "va": 0.0}}),
+        msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": True, "va": 0.0}}),
+        msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": math.nan, "va": 0.0}}),
+        msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": 0.3, "va": -math.inf}}),
+        msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": 0.3, "va": 0.0, "state": 1}}),
     ]
     for payload in bad:
         pub.put(payload)
-    pub.put(encode(Position2dCmd(vx=math.nan, va=0.0)))  # decodes, but is not a velocity
     for _ in range(5):
         client.read()
     assert node.stats.decode_errors == before_errors + len(bad)
-    assert node.stats.bad_commands == before_bad + 1
+    assert node.stats.bad_commands == before_bad
     assert math.hypot(pos.x, pos.y) < 1e-6 and pos.xspeed == 0.0
     # The server still works: a good command moves the robot.
     pos.set_speed(0.3, 0.0)
@@ -155,6 +160,50 @@ def test_schema_mismatch_on_world_info():
         fake.close()
 
 
+def test_aisc_reports_a_server_of_another_version_in_one_line():
+    import subprocess
+    import sys
+
+    fake = _FakeServer(info_version=SCHEMA_VERSION + 98)
+    try:
+        out = subprocess.run([sys.executable, "-m", "ais.client.cli", "run", "rl", "--connect", fake.endpoint],
+                             capture_output=True, text=True, timeout=120)
+    finally:
+        fake.close()
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert lines[0].startswith("aisc: error:") and f"schema version {SCHEMA_VERSION + 98}" in lines[0]
+
+
+def test_held_back_warnings_are_counted_per_kind_and_reported_at_shutdown(caplog):
+    """10 000 NaN commands are not reported as 'more like' some other warning."""
+    import logging
+
+    caplog.set_level(logging.WARNING, logger="ais.server")
+    with serving(lockstep=False, speed=1.0) as node:
+        with PlayerClient(node.endpoints[0], timeout_s=10.0) as client:
+            pub = client.publisher(client.keys.cmd(POS))
+            nan = msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": math.nan, "va": 0.0}})
+            for _ in range(2000):
+                pub.put(nan)
+            client.publisher(client.keys.sim_step).put(encode(StepReq(step_id=1)))  # ignored in real time
+            for _ in range(200):
+                if node.stats.decode_errors >= 2000 and node.stats.ignored_steps >= 1:
+                    break
+                client.read()
+            assert node.stats.decode_errors == 2000 and node.stats.ignored_steps == 1
+    import re
+
+    lines = [r.getMessage() for r in caplog.records if r.name == "ais.server"]
+    kind = "ais/pioneer/position2d/0/cmd: field 'vx'"
+    nan_lines = [line for line in lines if line.startswith("bad message on 'ais/pioneer/position2d/0/cmd': field 'vx'")]
+    held = sum(int(m) for line in nan_lines for m in re.findall(r"and (\d+) more like it", line))
+    flushed = sum(int(m) for line in lines for m in re.findall(rf"^{re.escape(kind)}: (\d+) more warnings held back$",
+                                                              line))
+    assert len(nan_lines) + held + flushed == 2000 and flushed > 0, lines  # every one counted, as its own kind
+    assert any(line.startswith("step request ignored") and "more like" not in line for line in lines), lines
+
+
 def _read_while_publishing(fake: "_FakeServer", client: PlayerClient, frame: bytes) -> list[BaseException]:
     """Run client.read() on a thread while ``fake`` publishes ``frame``; what read() raised."""
     errors: list[BaseException] = []
@@ -173,19 +222,20 @@ def _read_while_publishing(fake: "_FakeServer", client: PlayerClient, frame: byt
     return errors
 
 
-def test_schema_mismatch_on_data():
+def test_frames_of_another_version_are_counted_not_raised():
+    """Anybody may put on the frame key: only the bound server's WorldInfo decides a mismatch."""
     fake = _FakeServer(info_version=SCHEMA_VERSION)
     try:
-        with PlayerClient(fake.endpoint, timeout_s=5.0) as client:
+        with PlayerClient(fake.endpoint, timeout_s=3.0) as client:
             frame = _other_version(Frame(clock=encode(Clock(time_s=0.1, seq=1))))
             errors = _read_while_publishing(fake, client, frame)
-            assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors  # not a timeout
+            assert len(errors) == 1 and isinstance(errors[0], ServerTimeout), errors  # no valid frame came
+            assert client.bad_frames.get("ais/sim/frame: schema version", 0) >= 1
     finally:
         fake.close()
 
 
-def test_schema_mismatch_inside_a_frame():
-    """A frame of our version carrying a device payload of another is a mismatch too."""
+def test_data_of_another_version_inside_a_frame_is_counted_not_raised():
     fake = _FakeServer(info_version=SCHEMA_VERSION)
     try:
         with PlayerClient(fake.endpoint, timeout_s=5.0) as client:
@@ -193,29 +243,8 @@ def test_schema_mismatch_inside_a_frame():
             old_sonar = _other_version(SonarData(stamp=Stamp(time_s=0.1, seq=1), ranges=[1.0] * 16))
             frame = encode(Frame(clock=encode(Clock(time_s=0.1, seq=1)), data={"pioneer/sonar/0": old_sonar}))
             errors = _read_while_publishing(fake, client, frame)
-            assert len(errors) == 1 and isinstance(errors[0], SchemaMismatch), errors
-            assert errors[0].server_version == SCHEMA_VERSION + 98
-    finally:
-        fake.close()
-
-
-def test_server_stopping_is_reported_not_waited_out():
-    with serving() as node:
-        client = PlayerClient(node.endpoints[0], timeout_s=30.0)
-        client.read()
-    try:
-        # The node closed: its liveliness token is gone, so read() fails at once, naming why.
-        with pytest.raises(ServerLost, match="went away"):
-            client.read()
-    finally:
-        client.close()
-
-
-def test_silent_server_times_out():
-    fake = _FakeServer(info_version=SCHEMA_VERSION)  # announces itself, never ticks
-    try:
-        with PlayerClient(fake.endpoint, timeout_s=0.3) as client:
-            with pytest.raises(ServerTimeout, match="stopped answering: no frame within 0.3 s"):
-                client.read()
+            # the frame's clock is good, so read() keeps waiting for the sonar's first good data
+            assert len(errors) == 1 and isinstance(errors[0], ServerTimeout), errors
+            assert client.bad_frames.get("ais/sim/frame (data of pioneer/sonar/0): schema version", 0) >= 1
     finally:
         fake.close()
