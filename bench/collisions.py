@@ -56,7 +56,7 @@ def run_one(job: tuple[str, str, int, object]) -> dict:
                 unseen += 1
             speeds.append(steps[k - 1][3])
     return {"world": world, "controller": controller, "seed": seed, "completed": r.completed, "time_s": r.time_s,
-            "onsets": r.collisions, "presentations": r.collision_presentations,
+            "onsets": r.collision_onsets, "presentations": r.collisions,
             "periods": sum(r.antigen_periods[5:8]), "contacts": r.contacts, "unseen": unseen, "late": late,
             "escaping": escaping, "v_at_contact": statistics.median(speeds) if speeds else None,
             "obstacle_periods": sum(r.antigen_periods[2:5])}

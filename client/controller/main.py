@@ -94,8 +94,10 @@ class MainModule:
         self._running: _Running | None = None
         self._last_antigen: Antigen | None = None
         self.antigen: Antigen | None = None
-        self.collisions = 0  # onsets of antigens 6-8
-        self.collision_presentations = 0  # selections made for antigens 6-8 (each presentation)
+        # Collisions as the paper counts them in simulation: "each time any of the antigens 6, 7
+        # or 8 are presented", i.e. every selection made for one (docs/fidelity.md, section 5).
+        self.collisions = 0
+        self.collision_onsets = 0  # a collision antigen after a period without one
         self.antigen_counts = np.zeros(8, dtype=int)  # periods per antigen
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
@@ -151,7 +153,7 @@ class MainModule:
 
     def _select(self, perc: Perception, antigen: Antigen) -> None:
         sel = self.network.select(antigen.index)
-        self.collision_presentations += int(antigen.is_collision)
+        self.collisions += int(antigen.is_collision)
         gene = self.genes.sets[sel.chosen][antigen.index]
         self._running = _Running(
             selection=sel,
@@ -170,7 +172,7 @@ class MainModule:
         self.antigen_counts[antigen.index] += 1
         onset = antigen.is_collision and not (self._last_antigen is not None and self._last_antigen.is_collision)
         if onset:
-            self.collisions += 1
+            self.collision_onsets += 1
         self._last_antigen = antigen
         run = self._running
         if run is not None:

@@ -150,7 +150,7 @@ def run_trial(
         lockstep=bool(client.lockstep),
         steps=log.steps,
         antigen_periods=[int(x) for x in main.antigen_counts],
-        collision_presentations=int(main.collision_presentations),
+        collision_onsets=int(main.collision_onsets),
         trajectory=log.trajectory,
         world_seed=b.info.seed,
         reset=reset,

@@ -87,7 +87,7 @@ class TrialResult:
     completed: bool
     time_s: float  # [s] simulated: completion time, or the time when the trial stopped
     time_limit_s: float
-    collisions: int  # onsets of antigens 6-8 (a collision antigen after a period without one)
+    collisions: int  # presentations of antigens 6-8: selections made for one (the paper's simulated count)
     contacts: int  # physical contacts the server counted (-1 if it does not report them)
     idiotypic_difference_rate: float
     selections: int
@@ -99,7 +99,7 @@ class TrialResult:
     trajectory: list[tuple[float, float, float]] = field(default_factory=list)  # (t [s], x [m], y [m])
     world_seed: int | None = None  # the seed the server's world was built with, as it reported it
     reset: str = "none"  # what the trial started over: "world", "task" or "none"
-    collision_presentations: int = -1  # selections made for antigens 6-8 (-1: not counted)
+    collision_onsets: int = -1  # onsets of antigens 6-8: one after a period without one (-1: not counted)
 
     def summary(self) -> dict[str, Any]:
         """The result without the trajectory (what ``aisc run --json`` prints)."""

@@ -103,14 +103,18 @@ def test_higher_danger_pre_empts_at_once_and_is_punished() -> None:
     assert main.collisions == 1
 
 
-def test_collisions_count_onsets_not_periods() -> None:
+def test_collisions_count_presentations_and_onsets_apart() -> None:
+    # Collision rear from 0.1 s (presented: the danger ends the running behaviour), obstacle at
+    # 0.4 s and collision again at 0.5 s within that behaviour's first 0.5 s (an onset, not
+    # presented again), free at 0.7 s (a new selection), collision at 0.8 s (onset, presented).
     main, io, pos, sonar, cam = _pioneer()
     pattern = [5.0, 0.03, 0.03, 0.03, 0.10, 0.03, 0.02, 5.0, 0.01]
     for k, r in enumerate(pattern):
         sonar.ranges = np.full(16, 5.0)
         sonar.ranges[12] = r
         _tick(main, io, k * 0.1)
-    assert main.collisions == 3
+    assert main.collision_onsets == 3
+    assert main.collisions == 2  # the paper's count: presentations of antigens 6-8
 
 
 def test_same_seed_same_commands_different_seed_different() -> None:
