@@ -204,13 +204,17 @@ def report_cmd(
     out: Annotated[Path, typer.Option("--out", help="folder for the tables and figures")],
     experiment: Annotated[Optional[str], typer.Option("--experiment", help="experiment name (default: newest)")]
     = None,
+    params: Annotated[
+        Optional[Path], typer.Option("--params", help="the params file the experiment ran with: checked against the"
+                                     " stored digest and named in the report")
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary (files written)")] = False,
 ) -> None:
     """Tables 3 and 4, Shapiro-Wilk, difference rate (Markdown, CSV) and Figures 7, 9, 10 (PNG, SVG)."""
     from ais.client.experiment.report import write_report
 
     try:
-        summary = write_report(db, out, experiment)
+        summary = write_report(db, out, experiment, params=params)
     except _USER_ERRORS as exc:
         raise _fail("report", exc) from None
     if as_json:

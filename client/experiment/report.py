@@ -29,16 +29,33 @@ def _write(out: Path, stem: str, md: str, rows: list[dict[str, Any]]) -> list[Pa
     return [out / f"{stem}.md", out / f"{stem}.csv"]
 
 
-def write_report(db: str | Path, out: str | Path, experiment: str | None = None) -> dict[str, Any]:
+def _check_params(params: str | Path | None, stored: str) -> str:
+    """The params file's name if its digest is the experiment's (ValueError naming both if not)."""
+    if params is None:
+        return ""
+    from ais.client.controller.params import ControllerParams, load_params
+
+    digest = load_params(params).digest()
+    want = stored or ControllerParams().digest()
+    if digest != want:
+        raise ValueError(f"--params {params}: its values (sha256 {digest[:12]}) are not the ones the experiment ran"
+                         f" with (sha256 {want[:12]}{', the defaults' if not stored else ''})")
+    return Path(params).name
+
+
+def write_report(db: str | Path, out: str | Path, experiment: str | None = None,
+                 params: str | Path | None = None) -> dict[str, Any]:
     """Write every table and figure of one experiment (default: the newest) into ``out``.
 
-    Returns a summary: experiment, trial counts, the files written, and notes on what could
-    not be drawn.
+    ``params``: the params file the experiment ran with; its digest must be the one stored
+    (ValueError otherwise) and the report names it. Returns a summary: experiment, trial
+    counts, the files written, and notes on what could not be drawn.
     """
     out = Path(out)
     with Store(db, create=False) as store:
         name = store.resolve(experiment)
         settings = store.settings(name)
+        params_name = _check_params(params, settings.params_digest)
         trials = store.trials(name)
         pair = plots.pick_pair(trials, FIG7_WORLD)
         world_map = store.get_map(name, FIG7_WORLD, pair[0].world_seed) if pair else None
@@ -81,7 +98,8 @@ def write_report(db: str | Path, out: str | Path, experiment: str | None = None)
         "",
         f"Worlds {', '.join(s.worlds)}; {s.runs} pairs per world; controllers {', '.join(s.controllers)};"
         f" robot {s.robot}; seed {s.seed}; time limit {limit}; genes sha256 {s.genes_digest[:12]};"
-        f" params {'sha256 ' + s.params_digest[:12] if s.params_digest else 'defaults'}.",
+        f" params {params_name + ' ' if params_name else ''}"
+        f"{'sha256 ' + s.params_digest[:12] if s.params_digest else '(the defaults, paper.toml)'}.",
         f"Trials stored ok: {len(ok)} of {planned} planned; errors: {len(errors)}.",
         "Time is the task time; a trial that did not complete counts as the time limit, as the paper's 900 s.",
         "",

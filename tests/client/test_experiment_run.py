@@ -97,6 +97,16 @@ def test_small_experiment_end_to_end(reference: tuple[Path, dict], tmp_path: Pat
         assert b"<svg" in (out / f"{stem}.svg").read_bytes()[:2000]
     text = (out / "report.md").read_text()
     assert "Table 4" in text and "paper" in text and "fig7_w3_trajectories.png" in text
+    # --params names the file the experiment ran with, and refuses one with other values.
+    from ais.client.controller.params import paper_params_path
+
+    p = _aisc("report", "--db", str(db), "--out", str(out), "--params", str(paper_params_path()), "--json")
+    assert p.returncode == 0, p.stderr
+    assert "params paper.toml" in (out / "report.md").read_text()
+    other = tmp_path / "other.toml"
+    other.write_text("[reward]\neta = 0.1\n")
+    p = _aisc("report", "--db", str(db), "--out", str(out), "--params", str(other))
+    assert p.returncode == 2 and "--params" in p.stderr and "not the ones the experiment ran with" in p.stderr
 
     csv_path = tmp_path / "trials.csv"
     p = _aisc("export", "--db", str(db), "--csv", str(csv_path))
