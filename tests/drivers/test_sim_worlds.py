@@ -303,11 +303,11 @@ def test_seeded_layout_keeps_clearances(name: str, seed: int) -> None:
 
 def test_impossible_random_section_is_named(tmp_path: Path) -> None:
     # Too many boxes for the pen's area: refused when the file is read.
-    path = _variant(tmp_path, "W4", "count = [5, 7]", "count = [60, 60]")
+    path = _variant(tmp_path, "W4", "count = [6, 8]", "count = [60, 60]")
     with pytest.raises(WorldFileError, match=r"W4\.toml: field 'random\.obstacles\.count': 60 boxes"):
         load_world(str(path))
     # Fits by area but not with one try an item: refused when the seed is drawn.
-    path = _variant(tmp_path, "W4", "count = [5, 7]", "count = [14, 14]", name="W4b.toml")
+    path = _variant(tmp_path, "W4", "count = [6, 8]", "count = [14, 14]", name="W4b.toml")
     path.write_text(path.read_text().replace("[random]\n", "[random]\nmax_tries = 1\n"))
     with pytest.raises(WorldFileError, match=r"W4b\.toml: field 'random': seed 3: could not place"):
         build_layout(load_world(str(path)), 3)

@@ -1,0 +1,103 @@
+"""One-at-a-time sweep of the controller's open choices: their effect on e and on task time.
+
+    python bench/sweep_params.py [--params BASE] [--worlds W1 W2 W3 W4] [--seeds 1 2 3 4]
+        [--set KEY=V1,V2 ...] [--workers 2]
+
+From the base params (default: paper.toml's values), each key is set to each of its values in
+turn, all else kept; for every setting, both controllers run in every world with every seed
+(the same seeds for every setting), and a Markdown row gives the mean idiotypic e, the median
+task time (failures at the limit) of each controller and the completed share. ``--set``
+replaces the default list of choices. The base row comes first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import statistics
+import sys
+from pathlib import Path
+
+# The choices the paper leaves open (docs/fidelity.md, section 6), two values each beside the base.
+DEFAULT_SWEEP: dict[str, list[object]] = {
+    "network.p_scale": [0.5, 2.0],
+    "network.clip_p": [True],
+    "network.floor_n": [True],
+    "network.select_after_update": [False],
+    "network.fitness": ["printed"],
+    "behaviour.min_s": [0.2, 1.0],
+    "behaviour.max_s": [1.5, 6.0],
+    "behaviour.danger_ends": [False],
+    "behaviour.turn_segment_s": [0.2, 1.0],
+    "reward.eta": [0.02, 0.15],
+    "reward.w_progress": [0.0, 1.0],
+    "reward.v_seen": [0.25, 1.0],
+    "reward.w_collision": [0.0, 1.0],
+    "drive.clamp": [False],
+}
+
+
+def _run(job: tuple[str, str, int, object]) -> dict:
+    from ais.client.trial import TrialSpec, run_embedded_trial
+
+    world, controller, seed, params = job
+    for attempt in range(3):
+        try:
+            r = run_embedded_trial(world, "pioneer", TrialSpec(robot="pioneer", controller=controller,  # type: ignore
+                                                               seed=seed, params=params))
+            break
+        except RuntimeError as exc:
+            if "did not start" not in str(exc) or attempt == 2:
+                raise
+    return {"world": world, "controller": controller, "completed": r.completed,
+            "t": r.time_s if r.completed else r.time_limit_s, "e": r.idiotypic_difference_rate}
+
+
+def _value(text: str) -> object:
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--params", type=Path)
+    ap.add_argument("--worlds", nargs="+", default=["W1", "W2", "W3", "W4"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V1,V2")
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args(argv)
+    from ais.client.controller.params import resolve_params
+
+    base = resolve_params(a.params)
+    sweep = DEFAULT_SWEEP if a.set is None else {
+        kv.split("=")[0]: [_value(v) for v in kv.split("=", 1)[1].split(",")] for kv in a.set}
+    settings: list[tuple[str, object, object]] = [("base", "", base)]
+    for key, values in sweep.items():
+        for v in values:
+            settings.append((key, v, base.with_values({key: v})))
+    jobs = [(w, c, s, p) for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
+    per = len(a.worlds) * 2 * len(a.seeds)
+    print(f"{len(settings)} settings x {per} trials ({', '.join(a.worlds)}, seeds {a.seeds}), base"
+          f" {'paper.toml' if a.params is None else a.params}", flush=True)
+    print("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] | completed |")
+    print("|---|---|---|---|---|")
+    with mp.get_context("spawn").Pool(a.workers) as pool:
+        for k, (key, v, _) in enumerate(settings):
+            rows = pool.map(_run, jobs[k * per:(k + 1) * per], chunksize=1)
+            idio = [r for r in rows if r["controller"] == "idiotypic"]
+            rl = [r for r in rows if r["controller"] == "rl"]
+            name = "base" if key == "base" else f"`{key} = {str(v).lower() if isinstance(v, bool) else v}`"
+            done = sum(r["completed"] for r in rows)
+            print(f"| {name} | {statistics.mean(r['e'] for r in idio):.3f} |"
+                  f" {statistics.median(r['t'] for r in idio):.1f} | {statistics.median(r['t'] for r in rl):.1f} |"
+                  f" {done}/{len(rows)} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
