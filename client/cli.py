@@ -242,6 +242,10 @@ app.command("experiment")(experiment_cmd)
 app.command("report")(report_cmd)
 app.command("export")(export_cmd)
 
+from ais.client.calibrate.cli import calibrate_cmd  # noqa: E402  (issue 12)
+
+app.command("calibrate")(calibrate_cmd)
+
 from ais.client.tools.cli import register as _register_tools  # noqa: E402  (devices, echo, record, replay, view)
 
 _register_tools(app)

@@ -120,7 +120,7 @@ def evolve_cmd(
         typer.Option("--workers", help=f"evaluation processes [default: CPU count + 1, here {_default_workers()}]"),
     ] = None,
     time_limit: Annotated[
-        Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [120]")
+        Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [300]")
     ] = None,
     patience: Annotated[
         Optional[int], typer.Option("--patience", help="generations in a row that must mostly complete [2]")

@@ -146,6 +146,11 @@ class RandomSpec:
     start_clearance_m: float
     min_start_block_m: float
     max_tries: int
+    start_region: tuple[float, float, float, float] | None = None  # None: region
+    start_yaw_rad: tuple[float, float] = (-math.pi, math.pi)
+    start_must_turn: bool = False  # no start whose straight path reaches the block
+    start_hidden_above_m: float = 0.0  # > 0: the block is hidden from each start by a face above this
+    block_reach_m: float = 0.45
 
 
 @dataclass
@@ -165,17 +170,19 @@ def draw(
     fixed_block: Box | None,
     fixed_starts: list[tuple[float, float, float]],
     is_free=None,
+    fixed_tops: np.ndarray | None = None,
 ) -> Placed:
     """Draw obstacles, then the block, then the starts; every gap at least its clearance.
 
     fixed_segs are the solid segments already in the world (walls, fixed obstacles and the
     fixed block); fixed_boxes are the closed shapes among them (so nothing lands inside one).
     is_free, if given, maps (K, 2) points to (K,) bool: False where a floorplan is solid.
+    fixed_tops holds the top height [m] of each fixed segment (for start_hidden_above_m).
     Each item gets max_tries draws; if one cannot be placed the whole draw starts over (with
     the same generator, so the result still depends on the seed alone), up to RESTARTS times.
     """
     for _ in range(RESTARTS):
-        placed = _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free)
+        placed = _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free, fixed_tops)
         if placed is not None:
             return placed
     raise PlacementError(
@@ -198,10 +205,93 @@ def _box_in_region(box: Box, region, is_free) -> bool:
     return is_free is None or bool(np.all(is_free(np.vstack([c, [[box.cx, box.cy]]]))))
 
 
-def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free) -> Placed | None:
+# A body this wide (the Pioneer's 0.38 m plus margin) sweeps the straight path of a start.
+_SWEEP_HALF_WIDTH_M = 0.25
+
+
+def first_hit(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> tuple[float, int]:
+    """([m] distance, index into segs) of the first segment a ray from (x, y) along yaw meets; (max_m, -1) if none."""
+    segs = np.asarray(segs, float).reshape(-1, 4)
+    if len(segs) == 0:
+        return max_m, -1
+    dx, dy = math.cos(yaw), math.sin(yaw)
+    ax, ay = segs[:, 0] - x, segs[:, 1] - y
+    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
+    den = dx * ey - dy * ex
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ax * ey - ay * ex) / den
+        u = (ax * dy - ay * dx) / den
+    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
+    if not ok.any():
+        return max_m, -1
+    i = int(np.flatnonzero(ok)[np.argmin(t[ok])])
+    return float(min(max_m, t[i])), i
+
+
+# A start "faces squarely" when the ray straight ahead meets a flat face within this angle of
+# its normal, and rays either side of the body meet the same face: driving straight, the
+# robot then stops against it instead of sliding along it (which can carry it to the goal).
+SQUARE_DEG = 10.0
+
+
+def faces_squarely(pose: tuple[float, float, float], segs: np.ndarray, avoid: set[int] = frozenset()) -> bool:
+    """Whether driving straight ahead from pose ends head-on against one face (not one in avoid)."""
+    x, y, yaw = pose
+    t, i = first_hit(x, y, yaw, segs)
+    if i < 0 or i in avoid:
+        return False
+    seg = np.asarray(segs, float).reshape(-1, 4)[i]
+    ex, ey = seg[2] - seg[0], seg[3] - seg[1]
+    cos_incidence = abs(math.cos(yaw) * ey - math.sin(yaw) * ex) / math.hypot(ex, ey)  # |heading . normal|
+    if cos_incidence < math.cos(math.radians(SQUARE_DEG)):
+        return False
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    for k in (-_SWEEP_HALF_WIDTH_M, _SWEEP_HALF_WIDTH_M):
+        _, j = first_hit(x + k * nx, y + k * ny, yaw, segs)
+        if j != i:
+            return False
+    return True
+
+
+def straight_path_end(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> float:
+    """[m] how far a point can go along yaw from (x, y) before it meets one of segs (max_m if none)."""
+    segs = np.asarray(segs, float).reshape(-1, 4)
+    if len(segs) == 0:
+        return max_m
+    dx, dy = math.cos(yaw), math.sin(yaw)
+    ax, ay = segs[:, 0] - x, segs[:, 1] - y
+    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
+    den = dx * ey - dy * ex  # cross(d, e): 0 for a segment parallel to the ray
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ax * ey - ay * ex) / den  # distance along the ray
+        u = (ax * dy - ay * dx) / den  # position along the segment, 0..1
+    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
+    return float(min(max_m, t[ok].min())) if ok.any() else max_m
+
+
+
+
+def reaches_straight(pose: tuple[float, float, float], segs: np.ndarray, target: tuple[float, float],
+                     reach_m: float) -> bool:
+    """Whether driving straight ahead from pose (x, y, yaw) would bring a body within reach_m of target.
+
+    Three parallel lines (the centre and either side of a robot-wide sweep) each run until
+    they cross a segment of segs; the target counts as reached if it lies within reach_m plus
+    the sweep's half-width of the centre line's free stretch.
+    """
+    x, y, yaw = pose
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    free = min(straight_path_end(x + k * nx, y + k * ny, yaw, segs)
+               for k in (-_SWEEP_HALF_WIDTH_M, 0.0, _SWEEP_HALF_WIDTH_M))
+    path = np.array([[x, y, x + free * math.cos(yaw), y + free * math.sin(yaw)]])
+    return float(point_segment_distance(np.array([target]), path)[0, 0]) <= reach_m + _SWEEP_HALF_WIDTH_M
+
+
+def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free, fixed_tops=None) -> Placed | None:
     c = spec.clearance_m
     boxes = list(fixed_boxes)
     segs = [np.asarray(fixed_segs, float).reshape(-1, 4)]
+    tops = [np.asarray(fixed_tops if fixed_tops is not None else np.full(len(segs[0]), np.inf), float)]
     obstacles: list[tuple[Box, int, float]] = []
 
     def all_segs() -> np.ndarray:
@@ -230,6 +320,7 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             obstacles.append((box, color, height))
             boxes.append(box)
             segs.append(box.segments())
+            tops.append(np.full(4, height))
             break
         else:
             return None
@@ -249,15 +340,18 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             block = cand
             boxes.append(cand)
             segs.append(cand.segments())
+            tops.append(np.zeros(4))  # the block hides nothing behind it from the test below
             break
         else:
             return None
 
     starts: list[tuple[float, float, float]] = []
+    region = spec.start_region or spec.region
+    all_tops = np.concatenate(tops)
     for _ in range(spec.start_count):
         for _ in range(spec.max_tries):
-            x, y = _uniform_point(rng, spec.region, spec.start_clearance_m)
-            yaw = float(rng.uniform(-math.pi, math.pi))
+            x, y = _uniform_point(rng, region, spec.start_clearance_m)
+            yaw = float(rng.uniform(*spec.start_yaw_rad))
             if is_free is not None and not bool(is_free(np.array([[x, y]]))[0]):
                 continue
             if point_clearance((x, y), all_segs(), boxes) < spec.start_clearance_m:
@@ -267,6 +361,23 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             others = starts + list(fixed_starts)
             if any(math.hypot(x - ox, y - oy) < 2 * spec.start_clearance_m for ox, oy, _ in others):
                 continue
+            if spec.start_must_turn:
+                # Ahead of the start, a face met squarely (never the block): driving straight
+                # ends against it, so every way to the goal begins with a turn.
+                segs_now = all_segs()
+                block_edges = set(range(len(segs_now) - 4, len(segs_now))) if (
+                    block is not None and spec.block_size_m is not None) else set()
+                if not faces_squarely((x, y, yaw), segs_now, block_edges):
+                    continue
+            if block is not None and spec.block_size_m is not None:
+                target = (block.cx, block.cy)
+                if spec.start_must_turn and reaches_straight((x, y, yaw), all_segs(), target, spec.block_reach_m):
+                    continue
+                if spec.start_hidden_above_m > 0:
+                    sight = np.array([[x, y, block.cx, block.cy]])
+                    crossed = segments_intersect(sight, all_segs())[0] & (all_tops > spec.start_hidden_above_m)
+                    if not crossed.any():
+                        continue
             starts.append((x, y, yaw))
             break
         else:

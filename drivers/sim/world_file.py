@@ -144,8 +144,14 @@ class RandomSpecFile(_Spec):
     """Parts of the layout drawn from the seed, all gaps at least clearance_m.
 
     Obstacles are drawn first, then the block (if block = true; size and colour from
-    [block]), then `starts` start poses (replacing [[starts]]); each start is at least
-    start_clearance_m from every solid edge and min_start_block_m from the block.
+    [block]), then `starts` start poses (replacing [[starts]]) in start_region_m with a yaw in
+    start_yaw_deg; each start is at least start_clearance_m from every solid edge and
+    min_start_block_m from the block. With start_must_turn, a start faces a wall or an
+    obstacle squarely (the ray ahead meets one face within 10 degrees of its normal, and so do
+    rays either side of the body), never the block, so that driving straight ahead ends
+    against that face: every way to the goal begins with a turn. If start_hidden_above_m > 0,
+    a start is also redrawn if the block is in sight from it: the sight line must cross a solid
+    face whose top is above that height (the camera's mount height), so the robot has to search.
     """
 
     region_m: tuple[float, float, float, float] | None = Field(None, description="defaults to the world")
@@ -153,8 +159,14 @@ class RandomSpecFile(_Spec):
     obstacles: RandomObstacles = RandomObstacles()
     block: bool = False
     starts: int = Field(0, ge=0)
+    start_region_m: tuple[float, float, float, float] | None = Field(None, description="where starts are"
+                                                                     " drawn; defaults to region_m")
+    start_yaw_deg: Range = Field((-180.0, 180.0), description="range of the start heading [deg]")
     start_clearance_m: float = Field(0.5, ge=0)
     min_start_block_m: float = Field(0.0, ge=0)
+    start_must_turn: bool = Field(True, description="every start faces a wall or obstacle squarely, never the block")
+    start_hidden_above_m: float = Field(0.0, ge=0, description="> 0: the block is hidden from every start by"
+                                        " a face reaching above this height")
     max_tries: int = Field(300, ge=1, description="draws per item before the layout is redrawn")
 
 
@@ -274,6 +286,8 @@ def _check(world: WorldFile) -> list[tuple[str, str]]:
     if r is not None:
         if r.region_m is not None:
             rect(r.region_m, "random.region_m")
+        if r.start_region_m is not None:
+            rect(r.start_region_m, "random.start_region_m")
         if r.obstacles.count[0] > r.obstacles.count[1]:
             bad.append(("random.obstacles.count", f"range {list(r.obstacles.count)} must be [low, high]"))
         x0, y0, x1, y1 = r.region_m or (0.0, 0.0, W, H)

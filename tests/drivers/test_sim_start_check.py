@@ -84,5 +84,9 @@ def test_aisd_refuses_the_world_with_one_line(tmp_path):
 
 
 def test_a_pioneer_does_not_fit_the_e_puck_maze():
-    with pytest.raises(WorldFileError, match=r"E\.toml: starts\.0: .* closer than the radius of robot 'p'"):
-        SimWorld(load_world("E"), [RobotSpec(name="p", description=resolve_robot("pioneer"))])
+    # E's starts are drawn from the seed with the e-puck's clearance: the first that a Pioneer
+    # does not fit is refused, naming the draw.
+    with pytest.raises(WorldFileError, match=r"E\.toml: random\.starts \(start 0 drawn with seed \d+\): .* closer"
+                                             r" than the radius of robot 'p'"):
+        for seed in range(20):
+            SimWorld(load_world("E"), [RobotSpec(name="p", description=resolve_robot("pioneer"))], seed=seed)
