@@ -4,10 +4,13 @@ Section 5.1 of the paper: "a set of parameters that proves able to generate mean
 this region [75 +- 10 %] is thus selected for all the idiotypic experiments, and kept
 constant throughout". Here the parameters searched are the knobs that set e in this
 implementation (docs/fidelity.md): by default the network's b, k1, k2 and phi and the RL step
-eta, each within a range, searched in log space by a (1+1) evolution strategy: from the base
-params, draw a neighbour, keep it if its mean e is nearer the target, widen the step after a
-success and narrow it after a failure, until a candidate's mean e lies in the band or the
-budget of candidates is spent.
+eta, each within a range, searched in log space by a (1+1) evolution strategy with pattern
+moves: from the base params, draw a neighbour, keep it if its mean e is nearer the target,
+widen the step after a success and narrow it after a failure; after a success, first try the
+same move again from the new point (doubled), because e moves monotonically along most
+directions of these knobs and a random walk alone needs many candidates to travel the factor
+of 10-100 that separates the paper's values from ones that give its e here. The search stops
+when a candidate's mean e lies in the band or the budget of candidates is spent.
 
 The mean e of a candidate is measured over calibration trials: ``runs`` idiotypic trials in
 each calibration world, each on an embedded lockstep server built with a calibration seed.
@@ -160,6 +163,65 @@ def _clip_log(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.clip(x, np.log(lo), np.log(hi))
 
 
+def search_knobs(
+    evaluate: Callable[[dict[str, float]], tuple[float, list[float], int]],
+    knobs: dict[str, tuple[float, float]],
+    start: dict[str, float],
+    *,
+    target_e: float,
+    band: float,
+    budget: int,
+    seed: int,
+    progress: Callable[[int, Candidate], None] | None = None,
+) -> tuple[Candidate, list[Candidate]]:
+    """The search loop of the module doc: (best candidate, every candidate measured).
+
+    ``evaluate(values)`` measures one candidate (knob key -> value) and returns its mean e,
+    per-trial e and completions; values are rounded to four significant digits before it sees
+    them, so a written file holds exactly what was measured.
+    """
+    keys = list(knobs)
+    lo = np.array([knobs[k][0] for k in keys])
+    hi = np.array([knobs[k][1] for k in keys])
+    # Knobs at 0 (or outside their range) start at the nearest end of it.
+    x = _clip_log(np.log(np.clip(np.array([float(start[k]) for k in keys]), lo, hi)), lo, hi)
+    rng = np.random.default_rng(seed)
+    sigma = 0.7  # log units: a factor of about 2 per step at first
+    history: list[Candidate] = []
+
+    def measured(v: np.ndarray) -> Candidate:
+        vals = {k: float(_round(math.exp(float(t)))) for k, t in zip(keys, v)}
+        mean_e, es, done = evaluate(vals)
+        c = Candidate(vals, mean_e, es, done)
+        history.append(c)
+        if progress:
+            progress(len(history), c)
+        return c
+
+    def dist(c: Candidate) -> float:
+        return abs(c.mean_e - target_e)
+
+    best, best_x = measured(x), x
+    move: np.ndarray | None = None  # the last successful step, tried again (doubled) next
+    while dist(best) > band and len(history) < budget:
+        if move is not None:
+            cand_x = _clip_log(best_x + 2.0 * move, lo, hi)
+        else:
+            cand_x = _clip_log(best_x + sigma * rng.standard_normal(len(keys)), lo, hi)
+        cand = measured(cand_x)
+        if dist(cand) < dist(best):
+            step = cand_x - best_x
+            best, best_x = cand, cand_x
+            sigma = min(sigma * 1.5, 2.0)
+            # A clipped step that went nowhere is no direction to repeat.
+            move = step if np.any(np.abs(step) > 1e-9) else None
+        else:
+            if move is None:
+                sigma = max(sigma * 0.8, 0.05)
+            move = None
+    return best, history
+
+
 def calibrate(
     spec: CalibrationSpec,
     base: ControllerParams,
@@ -169,46 +231,14 @@ def calibrate(
     progress: Callable[[int, Candidate], None] | None = None,
 ) -> CalibrationResult:
     """Search the knobs for a mean e in the band (see the module doc)."""
-    keys = list(spec.knobs)
-    lo = np.array([spec.knobs[k][0] for k in keys])
-    hi = np.array([spec.knobs[k][1] for k in keys])
-    base_vals = np.array([float(_get(base, k)) for k in keys])
-    # Knobs at 0 (or outside their range) start at the nearest end of it.
-    x = _clip_log(np.log(np.clip(base_vals, lo, hi)), lo, hi)
-    rng = np.random.default_rng(spec.seed)
-    sigma = 0.7  # log units: a factor of about 2 per step at first
-    history: list[Candidate] = []
-
-    def params_at(v: np.ndarray) -> tuple[ControllerParams, dict[str, float]]:
-        vals = {k: float(_round(math.exp(float(t)))) for k, t in zip(keys, v)}
-        return base.with_values(vals), vals
-
-    def dist(c: Candidate) -> float:
-        return abs(c.mean_e - spec.target_e)
-
+    start = {k: float(_get(base, k)) for k in spec.knobs}
     with TrialPool(workers) as pool:
-        p, vals = params_at(x)
-        mean_e, es, done = measure(p, spec, genes, pool)
-        best = Candidate(vals, mean_e, es, done)
-        history.append(best)
-        if progress:
-            progress(1, best)
-        best_x = x
-        while dist(best) > spec.band and len(history) < spec.budget:
-            cand_x = _clip_log(best_x + sigma * rng.standard_normal(len(keys)), lo, hi)
-            p, vals = params_at(cand_x)
-            mean_e, es, done = measure(p, spec, genes, pool)
-            cand = Candidate(vals, mean_e, es, done)
-            history.append(cand)
-            if progress:
-                progress(len(history), cand)
-            if dist(cand) < dist(best):
-                best, best_x = cand, cand_x
-                sigma = min(sigma * 1.5, 2.0)
-            else:
-                sigma = max(sigma * 0.8, 0.05)
+        best, history = search_knobs(
+            lambda vals: measure(base.with_values(vals), spec, genes, pool), dict(spec.knobs), start,
+            target_e=spec.target_e, band=spec.band, budget=spec.budget, seed=spec.seed, progress=progress)
     params = base.with_values(best.values)
-    return CalibrationResult(params=params, best=best, in_band=dist(best) <= spec.band, history=history)
+    in_band = abs(best.mean_e - spec.target_e) <= spec.band
+    return CalibrationResult(params=params, best=best, in_band=in_band, history=history)
 
 
 def _round(v: float) -> float:

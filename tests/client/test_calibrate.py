@@ -60,3 +60,24 @@ def test_bad_input_is_refused_with_code_2(tmp_path: Path) -> None:
     r = _aisc("calibrate", "--band", "0", "--out", str(tmp_path / "x.toml"))
     assert r.returncode == 2 and "band" in r.stderr
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_the_search_travels_far_along_a_monotone_direction() -> None:
+    # e rising with log k2 and log phi as in bench/replay_network.py: the paper's values give
+    # e near 0.2 and the band needs both knobs 10-20 times larger. The pattern move has to get
+    # there within a small budget, and the search must stop at the first candidate in the band.
+    import math
+
+    from ais.client.calibrate.search import search_knobs
+
+    def evaluate(v: dict[str, float]) -> tuple[float, list[float], int]:
+        z = 0.5 * math.log(v["k2"] / 1.85) + 0.5 * math.log(v["phi"] / 25.0)
+        e = 1.0 / (1.0 + math.exp(-(z - 2.5)))
+        return e, [e], 1
+
+    best, history = search_knobs(evaluate, {"k2": (0.2, 200.0), "phi": (5.0, 1000.0)}, {"k2": 1.85, "phi": 25.0},
+                                 target_e=0.75, band=0.05, budget=20, seed=0)
+    assert abs(best.mean_e - 0.75) <= 0.05
+    assert history[-1] is best and all(abs(c.mean_e - 0.75) > 0.05 for c in history[:-1])
+    assert history[0].values == {"k2": 1.85, "phi": 25.0}
+    assert all(0.2 <= c.values["k2"] <= 200 and 5 <= c.values["phi"] <= 1000 for c in history)
