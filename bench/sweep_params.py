@@ -6,8 +6,8 @@
 From the base params (default: paper.toml's values), each key is set to each of its values in
 turn, all else kept; for every setting, both controllers run in every world with every seed
 (the same seeds for every setting), and a Markdown row gives the mean idiotypic e, the median
-task time (failures at the limit) of each controller and the completed share. ``--set``
-replaces the default list of choices. The base row comes first.
+task time (failures at the limit) and median collisions of each controller and the completed
+share. ``--set`` replaces the default list of choices. The base row comes first.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import statistics
 import sys
 from pathlib import Path
 
-# The choices the paper leaves open (docs/fidelity.md, section 6), two values each beside the base.
+# The choices the paper leaves open (docs/fidelity.md), one or two values each beside the base.
 DEFAULT_SWEEP: dict[str, list[object]] = {
     "network.p_scale": [0.5, 2.0],
     "network.clip_p": [True],
@@ -33,7 +33,15 @@ DEFAULT_SWEEP: dict[str, list[object]] = {
     "reward.w_progress": [0.0, 1.0],
     "reward.v_seen": [0.25, 1.0],
     "reward.w_collision": [0.0, 1.0],
+    "reward.v_collision": [-0.25],
+    "reward.v_obstacle": [0.0, -1.0],
+    "reward.w_approach": [0.0],
+    "reward.w_no_escape": [0.0],
+    "reward.w_stall": [0.0],
+    "reward.w_goal": [0.0],
     "drive.clamp": [False],
+    "drive.max_speed_mps": [0.25],
+    "drive.max_yaw_rate_radps": [0.8],
 }
 
 
@@ -50,7 +58,8 @@ def _run(job: tuple[str, str, int, object]) -> dict:
             if "did not start" not in str(exc) or attempt == 2:
                 raise
     return {"world": world, "controller": controller, "completed": r.completed,
-            "t": r.time_s if r.completed else r.time_limit_s, "e": r.idiotypic_difference_rate}
+            "t": r.time_s if r.completed else r.time_limit_s, "e": r.idiotypic_difference_rate,
+            "c": r.collisions}
 
 
 def _value(text: str) -> object:
@@ -84,17 +93,22 @@ def main(argv: list[str] | None = None) -> int:
     per = len(a.worlds) * 2 * len(a.seeds)
     print(f"{len(settings)} settings x {per} trials ({', '.join(a.worlds)}, seeds {a.seeds}), base"
           f" {'paper.toml' if a.params is None else a.params}", flush=True)
-    print("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] | completed |")
-    print("|---|---|---|---|---|")
+    print("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] |"
+          " median collisions idiotypic / RL-only | completed |")
+    print("|---|---|---|---|---|---|")
     with mp.get_context("spawn").Pool(a.workers) as pool:
+        # One queue for all settings (ordered results): no worker idles at a setting's end
+        # while the other finishes a 900 s trial.
+        results = pool.imap(_run, jobs, chunksize=1)
         for k, (key, v, _) in enumerate(settings):
-            rows = pool.map(_run, jobs[k * per:(k + 1) * per], chunksize=1)
+            rows = [next(results) for _ in range(per)]
             idio = [r for r in rows if r["controller"] == "idiotypic"]
             rl = [r for r in rows if r["controller"] == "rl"]
             name = "base" if key == "base" else f"`{key} = {str(v).lower() if isinstance(v, bool) else v}`"
             done = sum(r["completed"] for r in rows)
             print(f"| {name} | {statistics.mean(r['e'] for r in idio):.3f} |"
                   f" {statistics.median(r['t'] for r in idio):.1f} | {statistics.median(r['t'] for r in rl):.1f} |"
+                  f" {statistics.median(r['c'] for r in idio):g} / {statistics.median(r['c'] for r in rl):g} |"
                   f" {done}/{len(rows)} |", flush=True)
     return 0
 

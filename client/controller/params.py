@@ -303,9 +303,28 @@ def _describe(exc: ValidationError) -> str:
     return f"key '{dotted}': {msg}" + ("" if isinstance(got, dict) or got is None else f" (got {got!r})")
 
 
-def load_params(path: str | Path) -> ControllerParams:
-    """Read and validate a params file; ParamsError names the file and the key at fault."""
+def shipped_params() -> list[str]:
+    """Names of the params files shipped with the package (paper, calibrated, ...)."""
+    return sorted(p.stem for p in paper_params_path().parent.glob("*.toml"))
+
+
+def params_path(path: str | Path) -> Path:
+    """A params file's path: a file, or the name of a shipped one (``paper``, ``calibrated``),
+    as ``--world W2`` names a shipped world."""
     p = Path(path)
+    if p.exists() or p.suffix or len(p.parts) != 1:
+        return p
+    shipped = paper_params_path().parent / f"{p.name}.toml"
+    if shipped.exists():
+        return shipped
+    raise ParamsError(f"params {str(path)!r}: no such file and no shipped params of that name"
+                      f" (shipped: {', '.join(shipped_params())})")
+
+
+def load_params(path: str | Path) -> ControllerParams:
+    """Read and validate a params file (or a shipped one by name); ParamsError names the file
+    and the key at fault."""
+    p = params_path(path)
     data = read_toml(p, ParamsError, "params")
     if "period_s" in data:
         raise ParamsError(f"{p}: key 'period_s' is the world's control period, not a parameter: remove it")

@@ -19,6 +19,7 @@ from ais.client.controller.params import (
     load_params,
     paper_params_path,
     params_text,
+    shipped_params,
 )
 from ais.client.controller.profile import resolve_profile
 from ais.client.controller.robot import DriveLimits
@@ -121,6 +122,16 @@ def test_aisc_run_refuses_a_bad_params_file_with_code_2(tmp_path: Path) -> None:
     r = _aisc("run", "idiotypic", "--params", str(bad), "--max-time", "1")
     assert r.returncode == 2
     assert "p.toml: key 'network.phi'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_shipped_params_load_by_name_and_an_unknown_name_is_refused(tmp_path: Path) -> None:
+    assert "paper" in shipped_params() and load_params("paper") == ControllerParams()
+    for name in shipped_params():  # every shipped file is valid
+        load_params(name)
+    with pytest.raises(ParamsError, match="'nosuch': no such file .*shipped: .*paper"):
+        load_params("nosuch")
+    r = _aisc("run", "idiotypic", "--params", "nosuch", "--max-time", "1")
+    assert r.returncode == 2 and "nosuch" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_evolve_records_non_default_params_in_its_command() -> None:
