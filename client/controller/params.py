@@ -65,9 +65,10 @@ class NetworkParams(_Section):
                       " clones for ever (docs/fidelity.md, W3 seed 5)", f"{PAPER} (no bound printed)")
     p_min: float = _f(0.0, "lower bound of P when clip_p", f"{IMPL}")
     p_max: float = _f(1.0, "upper bound of P when clip_p: (1 - P) of eq. (2) stays >= 0", f"{IMPL}")
-    floor_n: bool = _f(False, "floor the result of eq. (5) at 0 (a clone count is never negative); off:"
-                       " eq. (5) as printed, so a suppressed antibody's deficit is remembered as its surplus"
-                       " would be", f"{PAPER} (eq. 5 as printed)")
+    floor_n: bool = _f(True, "floor the result of eq. (5) at 0: N is 'the number of clones', a count, and"
+                       " eq. (6) divides by the total; unfloored, a strong suppression drives the total below 0,"
+                       " every concentration goes to 0 and the choice becomes a coin toss (docs/fidelity.md)",
+                       f"{PAPER}, section 3.3 (number of clones)")
     select_after_update: bool = _f(True, "choose the highest concentration after eq. (5) has updated this"
                                    " presentation's column (false: the concentrations before it, pseudo"
                                    " code block 9 before block 10)", f"{IMPL}")

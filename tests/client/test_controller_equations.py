@@ -102,13 +102,13 @@ def test_eq5_death_rate_and_floor() -> None:
     net = _net(NetworkParams(b=200, k1=0.3, k2=1.85, k3=0.5, phi=1.0))
     sel = net.select(0)
     assert net.N[:, 0] == pytest.approx(200 * sel.p2 + 0.5 * N[:, 0])
-    # As printed, eq. (5) has no floor: a strongly negative affinity takes the count below 0 ...
-    net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0))
+    # Unfloored (eq. 5 without the count's floor): a strongly negative affinity takes the count below 0 ...
+    net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0, floor_n=False))
     sel = net.select(0)
     assert sel.p2.min() < -0.5 and net.N[:, 0] == pytest.approx(200 * sel.p2 + N[:, 0])
     assert (net.N[:, 0] < 0).any()
-    # ... and floor_n keeps it at 0.
-    net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0, floor_n=True))
+    # ... and floor_n (the default: N is a number of clones) keeps it at 0.
+    net = _net(NetworkParams(b=200, k1=0.0, k2=1000.0, phi=1.0))
     sel = net.select(0)
     assert net.N[:, 0] == pytest.approx(np.maximum(200 * sel.p2 + N[:, 0], 0.0)) and (net.N >= 0).all()
 
@@ -171,3 +171,21 @@ def test_an_antibody_zeroed_by_rl_still_gains_clones_when_p_is_floored() -> None
     net.P[2, 0] = -0.5  # unbounded RL (clip_p off): the affinity can end below zero
     sel = net.select(0)
     assert sel.p2[2] < 0 and net.N[2, 0] < n_before + 200 * alpha[2]
+
+
+def test_strong_suppression_keeps_concentrations_meaningful_only_with_the_floor() -> None:
+    # k2 at the scale a calibration without the floor picked (docs/fidelity.md, section 4):
+    # with the floor every count stays >= 0 and the concentrations keep summing to phi; without
+    # it the total falls below 0, eq. (6) has no meaning left (zero everywhere here) and the
+    # choice is a coin toss, which is what made e high.
+    rng = np.random.default_rng(3)
+    scores = rng.integers(30, 95, size=(5, 8)).tolist()
+    for floor, expect_meaningful in ((True, True), (False, False)):
+        net = ImmuneNetwork(_seq(scores), NetworkParams(k2=42.66, phi=41.8, b=370.3, k1=0.157, floor_n=floor),
+                            rng=np.random.default_rng(0))
+        for m in rng.integers(0, 8, size=400):
+            net.select(int(m))
+        meaningful = bool((net.N >= 0).all() and net.c.sum() == pytest.approx(41.8))
+        assert meaningful == expect_meaningful
+        if not floor:
+            assert net.N.sum() <= 0 and not net.c.any()
