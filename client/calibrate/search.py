@@ -4,13 +4,12 @@ Section 5.1 of the paper: "a set of parameters that proves able to generate mean
 this region [75 +- 10 %] is thus selected for all the idiotypic experiments, and kept
 constant throughout". Here the parameters searched are the knobs that set e in this
 implementation (docs/fidelity.md): by default the network's b, k1, k2 and phi and the RL step
-eta, each within a range, searched in log space by a (1+1) evolution strategy with pattern
-moves: from the base params, draw a neighbour, keep it if its mean e is nearer the target,
-widen the step after a success and narrow it after a failure; after a success, first try the
-same move again from the new point (doubled), because e moves monotonically along most
-directions of these knobs and a random walk alone needs many candidates to travel the factor
-of 10-100 that separates the paper's values from ones that give its e here. The search stops
-when a candidate's mean e lies in the band or the budget of candidates is spent.
+eta, each within a range, in log space. The search measures the base params, then each knob
+alone a factor of 4 away (a one-at-a-time screening that says which knobs move e at all), then
+walks the line of steepest approach to the target that the screening gives (secant steps,
+regula falsi once two points bracket the target), and spends what is left of the budget on a
+(1+1) evolution strategy around the nearest candidate. It stops at the first candidate whose
+mean e lies in the band; otherwise the nearest one is the result.
 
 The mean e of a candidate is measured over calibration trials: ``runs`` idiotypic trials in
 each calibration world, each on an embedded lockstep server built with a calibration seed.
@@ -34,6 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from ais.client.controller.params import ControllerParams
 
 SEED_BITS = 31
+SCREEN_STEP = math.log(4.0)  # log units: one knob a factor of 4 from the base, to see what moves e
 # Where e comes from here: the RL step moves P away from what N remembers (eta), N's memory
 # against its start (b), and the idiotypic terms (k1, k2, phi) where the idiotope lets them act.
 DEFAULT_KNOBS: dict[str, tuple[float, float]] = {
@@ -41,7 +41,7 @@ DEFAULT_KNOBS: dict[str, tuple[float, float]] = {
     "network.k1": (0.05, 20.0),
     "network.k2": (0.2, 100.0),
     "network.phi": (5.0, 500.0),
-    "reward.eta": (0.01, 0.5),
+    "reward.eta": (0.005, 2.0),
 }
 
 
@@ -174,51 +174,88 @@ def search_knobs(
     seed: int,
     progress: Callable[[int, Candidate], None] | None = None,
 ) -> tuple[Candidate, list[Candidate]]:
-    """The search loop of the module doc: (best candidate, every candidate measured).
+    """The search of the module doc: (best candidate, every candidate measured, in order).
 
     ``evaluate(values)`` measures one candidate (knob key -> value) and returns its mean e,
     per-trial e and completions; values are rounded to four significant digits before it sees
-    them, so a written file holds exactly what was measured.
+    them, so a written file holds exactly what was measured. The search stops at the first
+    candidate in the band.
     """
     keys = list(knobs)
-    lo = np.array([knobs[k][0] for k in keys])
-    hi = np.array([knobs[k][1] for k in keys])
+    lo = np.log(np.array([knobs[k][0] for k in keys]))
+    hi = np.log(np.array([knobs[k][1] for k in keys]))
     # Knobs at 0 (or outside their range) start at the nearest end of it.
-    x = _clip_log(np.log(np.clip(np.array([float(start[k]) for k in keys]), lo, hi)), lo, hi)
-    rng = np.random.default_rng(seed)
-    sigma = 0.7  # log units: a factor of about 2 per step at first
+    x0 = np.clip(np.log(np.clip(np.array([float(start[k]) for k in keys]), np.exp(lo), np.exp(hi))), lo, hi)
     history: list[Candidate] = []
+    xs: list[np.ndarray] = []
+
+    class _Done(Exception):
+        pass
 
     def measured(v: np.ndarray) -> Candidate:
+        if len(history) >= budget:
+            raise _Done
+        v = np.clip(v, lo, hi)
         vals = {k: float(_round(math.exp(float(t)))) for k, t in zip(keys, v)}
         mean_e, es, done = evaluate(vals)
         c = Candidate(vals, mean_e, es, done)
         history.append(c)
+        xs.append(v)
         if progress:
             progress(len(history), c)
+        if abs(c.mean_e - target_e) <= band:
+            raise _Done
         return c
 
-    def dist(c: Candidate) -> float:
-        return abs(c.mean_e - target_e)
-
-    best, best_x = measured(x), x
-    move: np.ndarray | None = None  # the last successful step, tried again (doubled) next
-    while dist(best) > band and len(history) < budget:
-        if move is not None:
-            cand_x = _clip_log(best_x + 2.0 * move, lo, hi)
-        else:
-            cand_x = _clip_log(best_x + sigma * rng.standard_normal(len(keys)), lo, hi)
-        cand = measured(cand_x)
-        if dist(cand) < dist(best):
-            step = cand_x - best_x
-            best, best_x = cand, cand_x
-            sigma = min(sigma * 1.5, 2.0)
-            # A clipped step that went nowhere is no direction to repeat.
-            move = step if np.any(np.abs(step) > 1e-9) else None
-        else:
-            if move is None:
-                sigma = max(sigma * 0.8, 0.05)
-            move = None
+    try:
+        e0 = measured(x0).mean_e
+        # 1. Screening: each knob alone a factor of 4 up (down at the top of its range).
+        slopes = np.zeros(len(keys))
+        for k in range(len(keys)):
+            h = SCREEN_STEP if x0[k] + SCREEN_STEP <= hi[k] else -SCREEN_STEP
+            xk = x0.copy()
+            xk[k] = np.clip(x0[k] + h, lo[k], hi[k])
+            if xk[k] == x0[k]:
+                continue
+            slopes[k] = (measured(xk).mean_e - e0) / (xk[k] - x0[k])
+        # 2. Along the line of steepest approach to the target: secant steps, bracketed once
+        #    the target lies between two measured points.
+        toward = math.copysign(1.0, target_e - e0)
+        rate = float(np.linalg.norm(slopes))
+        if rate > 0:
+            d = toward * slopes / rate
+            with np.errstate(divide="ignore", invalid="ignore"):
+                room = np.where(d > 0, (hi - x0) / d, np.where(d < 0, (lo - x0) / d, np.inf))
+            s_max = float(np.min(room))
+            pts = [(0.0, e0)]
+            s = min(abs(target_e - e0) / rate, s_max)
+            while s > 1e-9:
+                pts.append((s, measured(x0 + s * d).mean_e))
+                pts.sort()
+                under = [p for p in pts if (p[1] - target_e) * toward < 0]
+                over = [p for p in pts if (p[1] - target_e) * toward > 0]
+                if under and over:  # bracketed: regula falsi between the nearest pair
+                    (s1, e1), (s2, e2) = max(under), min(over)
+                    s_next = s1 + (target_e - e1) * (s2 - s1) / (e2 - e1)
+                else:  # not yet: extrapolate from the two farthest points, at most 4 times as far
+                    (s1, e1), (s2, e2) = pts[-2], pts[-1]
+                    slope = (e2 - e1) / (s2 - s1)
+                    s_next = s2 + (target_e - e2) / slope if slope * toward > 0 else 2.0 * s2
+                    s_next = min(s_next, 4.0 * s2, s_max)
+                if any(abs(s_next - p[0]) < 1e-3 for p in pts):
+                    break  # no new point on the line (its end, or e flat along it)
+                s = s_next
+        # 3. What budget is left: a (1+1) evolution strategy around the best candidate.
+        rng = np.random.default_rng(seed)
+        sigma = 0.7
+        while True:
+            b = min(range(len(history)), key=lambda i: abs(history[i].mean_e - target_e))
+            cand = measured(xs[b] + sigma * rng.standard_normal(len(keys)))
+            sigma = min(sigma * 1.5, 2.0) if abs(cand.mean_e - target_e) < abs(history[b].mean_e - target_e) \
+                else max(sigma * 0.8, 0.05)
+    except _Done:
+        pass
+    best = min(history, key=lambda c: abs(c.mean_e - target_e))
     return best, history
 
 

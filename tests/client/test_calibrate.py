@@ -62,22 +62,40 @@ def test_bad_input_is_refused_with_code_2(tmp_path: Path) -> None:
     assert not (tmp_path / "x.toml").exists()
 
 
-def test_the_search_travels_far_along_a_monotone_direction() -> None:
-    # e rising with log k2 and log phi as in bench/replay_network.py: the paper's values give
-    # e near 0.2 and the band needs both knobs 10-20 times larger. The pattern move has to get
-    # there within a small budget, and the search must stop at the first candidate in the band.
+def test_the_search_screens_each_knob_then_walks_to_the_band() -> None:
+    # e rising with log k2 and log phi (a made-up surface, so the search itself is what is
+    # tested): the base gives e near 0.2 and the band needs both knobs 10-20 times larger.
     import math
 
     from ais.client.calibrate.search import search_knobs
 
     def evaluate(v: dict[str, float]) -> tuple[float, list[float], int]:
-        z = 0.5 * math.log(v["k2"] / 1.85) + 0.5 * math.log(v["phi"] / 25.0)
+        z = 0.5 * math.log(v["k2"] / 1.85) + 0.5 * math.log(v["phi"] / 25.0) + 0.0 * v["b"]
         e = 1.0 / (1.0 + math.exp(-(z - 2.5)))
         return e, [e], 1
 
-    best, history = search_knobs(evaluate, {"k2": (0.2, 200.0), "phi": (5.0, 1000.0)}, {"k2": 1.85, "phi": 25.0},
-                                 target_e=0.75, band=0.05, budget=20, seed=0)
-    assert abs(best.mean_e - 0.75) <= 0.05
-    assert history[-1] is best and all(abs(c.mean_e - 0.75) > 0.05 for c in history[:-1])
-    assert history[0].values == {"k2": 1.85, "phi": 25.0}
-    assert all(0.2 <= c.values["k2"] <= 200 and 5 <= c.values["phi"] <= 1000 for c in history)
+    knobs = {"k2": (0.2, 200.0), "phi": (5.0, 1000.0), "b": (20.0, 2000.0)}
+    base = {"k2": 1.85, "phi": 25.0, "b": 200.0}
+    best, history = search_knobs(evaluate, knobs, base, target_e=0.75, band=0.05, budget=12, seed=0)
+    assert history[0].values == base
+    # The screening: each knob alone, a factor of 4 up.
+    for c, key in zip(history[1:4], ["k2", "phi", "b"]):
+        assert [k for k in base if c.values[k] != base[k]] == [key]
+        assert c.values[key] == pytest.approx(4 * base[key], rel=1e-3)
+    assert abs(best.mean_e - 0.75) <= 0.05 and history[-1] is best and len(history) <= 7
+    assert all(abs(c.mean_e - 0.75) > 0.05 for c in history[:-1])
+    assert all(lo <= c.values[k] <= hi for c in history for k, (lo, hi) in knobs.items())
+    # b does not move e, so the walk leaves it where it was.
+    assert best.values["b"] == 200.0
+
+
+def test_an_unreachable_band_spends_the_budget_and_returns_the_nearest() -> None:
+    from ais.client.calibrate.search import search_knobs
+
+    def evaluate(v: dict[str, float]) -> tuple[float, list[float], int]:
+        e = min(0.3, 0.1 + 0.01 * v["eta"])  # never reaches 0.75
+        return e, [e], 1
+
+    best, history = search_knobs(evaluate, {"eta": (0.01, 10.0)}, {"eta": 0.05}, target_e=0.75, band=0.1,
+                                 budget=6, seed=0)
+    assert len(history) == 6 and best.mean_e == max(c.mean_e for c in history)
