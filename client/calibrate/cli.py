@@ -66,7 +66,7 @@ def calibrate_cmd(
     knob: Annotated[
         Optional[list[str]],
         typer.Option("--knob", help="KEY=LOW:HIGH to search (repeatable; replaces the default knobs"
-                     " network.b, k1, k2, phi and reward.eta)"),
+                     " network.b, k1, k2, phi, p_scale and reward.eta)"),
     ] = None,
     robot: Annotated[str, typer.Option("--robot", help="platform the trials run on")] = "pioneer",
     max_time: Annotated[Optional[float], typer.Option("--max-time", help="(s) trial limit (default: each world's)")]

@@ -3,9 +3,9 @@
 Section 5.1 of the paper: "a set of parameters that proves able to generate mean e values in
 this region [75 +- 10 %] is thus selected for all the idiotypic experiments, and kept
 constant throughout". Here the parameters searched are the knobs that set e in this
-implementation (docs/fidelity.md): by default the network's b, k1, k2 and phi and the RL step
-eta, each within a range, in log space. The search measures the base params, then each knob
-alone a factor of 4 away (a one-at-a-time screening that says which knobs move e at all), then
+implementation (docs/fidelity.md): by default the network's b, k1, k2 and phi, the RL step
+eta and the scale of P (p_scale), each within a range, in log space. The search measures the
+base params, then each knob alone a factor of 4 away (a one-at-a-time screening that says which knobs move e at all), then
 walks the line of steepest approach to the target that the screening gives (secant steps,
 regula falsi once two points bracket the target), and spends what is left of the budget on a
 (1+1) evolution strategy around the nearest candidate. It stops at the first candidate whose
@@ -35,13 +35,15 @@ from ais.client.controller.params import ControllerParams
 SEED_BITS = 31
 SCREEN_STEP = math.log(4.0)  # log units: one knob a factor of 4 from the base, to see what moves e
 # Where e comes from here: the RL step moves P away from what N remembers (eta), N's memory
-# against its start (b), and the idiotypic terms (k1, k2, phi) where the idiotope lets them act.
+# against its start (b), the idiotypic terms (k1, k2, phi) where the idiotope lets them act, and
+# the scale of P against the 1 of eq. (2) and against N0 (p_scale; RL-only does not see it).
 DEFAULT_KNOBS: dict[str, tuple[float, float]] = {
     "network.b": (20.0, 2000.0),
     "network.k1": (0.05, 20.0),
     "network.k2": (0.2, 100.0),
     "network.phi": (5.0, 500.0),
     "reward.eta": (0.005, 2.0),
+    "network.p_scale": (0.01, 10.0),
 }
 
 

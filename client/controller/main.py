@@ -149,7 +149,10 @@ class MainModule:
             wheel_radius_m=self.limits.wheel_radius_m,
         )
         self.last_reward = r
-        self.network.reinforce(run.selection.chosen, run.antigen.index, self.params.reward.eta * r)
+        # eta is in units of the unscaled P, so p_scale sets the network's regime (P against
+        # the 1 of eq. 2 and against N0) without changing how fast RL reorders the sets.
+        step = self.params.reward.eta * self.params.network.p_scale * r
+        self.network.reinforce(run.selection.chosen, run.antigen.index, step)
 
     def _select(self, perc: Perception, antigen: Antigen) -> None:
         sel = self.network.select(antigen.index)

@@ -125,8 +125,9 @@ class RewardParams(_Section):
                         f"{IMPL}", ge=0)
     w_goal: float = _f(1.0, "reward for reaching the goal while it ran", f"{IMPL}", ge=0)
     r_max: float = _f(1.0, "the reward is clipped to [-r_max, r_max]", f"{IMPL}", gt=0)
-    eta: float = _f(0.05, "RL step: P_im += eta x reward (0.05 is about half the spread of P between sets"
-                    " for n = 5 and scores of 40-90 %)", f"{IMPL}", ge=0)
+    eta: float = _f(0.05, "RL step: P_im += eta x network.p_scale x reward, in units of the unscaled P (0.05"
+                    " is about half the spread of P between sets for n = 5 and scores of 40-90 %), so p_scale"
+                    " changes the network's regime and not how fast RL reorders the sets", f"{IMPL}", ge=0)
 
     def value(self, antigen: Antigen) -> float:
         """Situation value V of an antigen."""

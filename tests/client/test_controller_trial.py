@@ -161,3 +161,14 @@ def test_spec_refuses_bad_values() -> None:
         TrialSpec(robot="pioneer", max_time_s=0)
     with pytest.raises(ValueError, match="target_color"):
         TrialSpec(robot="pioneer", target_color=0x1000000)
+
+
+def test_p_scale_leaves_rl_only_unchanged() -> None:
+    # RL-only chooses the highest P and RL's step scales with P (eta is in unscaled units), so
+    # scaling P changes nothing for it; the idiotypic network is what p_scale is for.
+    from ais.client.controller.params import ControllerParams
+
+    runs = [run_embedded_trial("W2", "pioneer", TrialSpec(robot="pioneer", controller="rl", seed=2, max_time_s=120,
+                                                          params=ControllerParams().with_values({"network.p_scale": s})))
+            for s in (1.0, 0.125)]
+    assert runs[0].trajectory == runs[1].trajectory and runs[0].selections == runs[1].selections
