@@ -7,7 +7,8 @@ From the base params (default: paper.toml's values), each key is set to each of 
 turn, all else kept; for every setting, both controllers run in every world with every seed
 (the same seeds for every setting), and a Markdown row gives the mean idiotypic e, the median
 task time (failures at the limit) and median collisions of each controller and the completed
-share. ``--set`` replaces the default list of choices. The base row comes first.
+share. ``--set`` replaces the default list of choices; a value ``x0.5`` means half the base's.
+The base row comes first.
 """
 
 from __future__ import annotations
@@ -20,21 +21,21 @@ from pathlib import Path
 
 # The choices the paper leaves open (docs/fidelity.md), one or two values each beside the base.
 DEFAULT_SWEEP: dict[str, list[object]] = {
-    "network.p_scale": [0.5, 2.0],
+    "network.p_scale": ["x0.5", "x2"],
     "network.clip_p": [True],
-    "network.floor_n": [True],
+    "network.floor_n": [False],
     "network.select_after_update": [False],
     "network.fitness": ["printed"],
-    "behaviour.min_s": [0.2, 1.0],
+    "behaviour.min_s": [1.0],
     "behaviour.max_s": [1.5, 6.0],
     "behaviour.danger_ends": [False],
     "behaviour.turn_segment_s": [0.2, 1.0],
-    "reward.eta": [0.02, 0.15],
+    "reward.eta": ["x0.5", "x2"],
     "reward.w_progress": [0.0, 1.0],
     "reward.v_seen": [0.25, 1.0],
     "reward.w_collision": [0.0, 1.0],
     "reward.v_collision": [-0.25],
-    "reward.v_obstacle": [0.0, -1.0],
+    "reward.v_obstacle": [0.0],
     "reward.w_approach": [0.0],
     "reward.w_no_escape": [0.0],
     "reward.w_stall": [0.0],
@@ -72,6 +73,16 @@ def _value(text: str) -> object:
         return text
 
 
+def _relative(base: object, key: str, v: object) -> object:
+    """'x0.5' means half the base's value (for knobs a calibration may have moved)."""
+    if not (isinstance(v, str) and v.startswith("x")):
+        return v
+    node = base
+    for part in key.split("."):
+        node = getattr(node, part)
+    return float(f"{float(node) * float(v[1:]):.4g}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--params", type=Path)
@@ -88,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     settings: list[tuple[str, object, object]] = [("base", "", base)]
     for key, values in sweep.items():
         for v in values:
+            v = _relative(base, key, v)
             settings.append((key, v, base.with_values({key: v})))
     jobs = [(w, c, s, p) for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
     per = len(a.worlds) * 2 * len(a.seeds)
