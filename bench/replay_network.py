@@ -1,14 +1,15 @@
 """Replay the immune network alone (no world): how e responds to b, k1, k2, phi and RL noise.
 
     python bench/replay_network.py [--genes FILE] [--selections 600] [--noise 0 0.02] [--seeds 5]
-        [--spread]
+        [--spread] [--write FILE]
 
 Each replay presents ``--selections`` antigens drawn uniformly from 1-8 to an ImmuneNetwork
 built from the genes and, after each selection, adds a normal draw of sd ``noise`` to the
 chosen antibody's P (a stand-in for the reward, with no bias). It prints mean e over
 ``--seeds`` replays for each parameter value, one at a time around the paper's. ``--spread``
 first replaces the scores so that every set holds the idiotope (the column minimum) in some
-column: what an LTL phase with "strengths and weaknesses" in every set would give.
+column: what an LTL phase with "strengths and weaknesses" in every set would give. ``--write``
+writes those genes to a file instead (to run them in the worlds).
 """
 
 from __future__ import annotations
@@ -67,11 +68,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 0.02])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--spread", action="store_true")
+    ap.add_argument("--write", type=Path, default=None, help="write the (spread) genes to this file and stop")
     ap.add_argument("--set", nargs="*", default=[], help="network overrides key=value (e.g. clip_p=false)")
     a = ap.parse_args(argv)
     seq = read_genes(a.genes or default_genes_path())
     if a.spread:
         seq = spread_scores(seq)
+    if a.write is not None:  # e.g. to calibrate on them: aisc calibrate --genes FILE
+        from ais.client.controller.genes import write_genes
+
+        write_genes(a.write, seq.sets, seq.results)
+        print(f"wrote {a.write}")
+        return 0
     base = {}
     for kv in a.set:
         k, v = kv.split("=")
