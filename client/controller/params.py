@@ -306,12 +306,12 @@ def _describe(exc: ValidationError) -> str:
 
 
 def shipped_params() -> list[str]:
-    """Names of the params files shipped with the package (paper, calibrated, ...)."""
+    """Names of the params files shipped with the package (``paper``: the defaults)."""
     return sorted(p.stem for p in paper_params_path().parent.glob("*.toml"))
 
 
 def params_path(path: str | Path) -> Path:
-    """A params file's path: a file, or the name of a shipped one (``paper``, ``calibrated``),
+    """A params file's path: a file, or the name of a shipped one (``paper``),
     as ``--world W2`` names a shipped world."""
     p = Path(path)
     if p.exists() or p.suffix or len(p.parts) != 1:
