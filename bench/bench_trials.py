@@ -88,15 +88,6 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
-def _kv(text: str) -> tuple[str, object]:
-    key, _, raw = text.partition("=")
-    low = raw.strip().lower()
-    if low in ("true", "false"):
-        return key, low == "true"
-    try:
-        return key, float(raw) if any(ch in raw for ch in ".e") else int(raw)
-    except ValueError:
-        return key, raw
 
 
 def _fmt(v: float | None, spec: str) -> str:
@@ -124,11 +115,11 @@ def main() -> None:
     robots = {w: load_world(w).robot for w in args.worlds}
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     genes = str(args.genes) if args.genes else None
-    from ais.client.controller.params import resolve_params
+    from ais.client.controller.params import parse_override, resolve_params
 
     params = resolve_params(args.params)
     if args.set:
-        params = params.with_values(dict(_kv(x) for x in args.set))
+        params = params.with_values(dict(parse_override(x) for x in args.set))
     jobs = [Job(w, robots[w], c, s, args.max_time, genes, params)
             for w in args.worlds for c in args.controllers for s in seeds]
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}; {len(jobs)} trials, "

@@ -63,14 +63,6 @@ def _run(job: tuple[str, str, int, object]) -> dict:
             "c": r.collisions}
 
 
-def _value(text: str) -> object:
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 def _relative(base: object, key: str, v: object) -> object:
@@ -91,11 +83,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V1,V2")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
-    from ais.client.controller.params import resolve_params
+    from ais.client.controller.params import parse_value, resolve_params
 
     base = resolve_params(a.params)
     sweep = DEFAULT_SWEEP if a.set is None else {
-        kv.split("=")[0]: [_value(v) for v in kv.split("=", 1)[1].split(",")] for kv in a.set}
+        kv.split("=")[0]: [parse_value(v) for v in kv.split("=", 1)[1].split(",")] for kv in a.set}
     settings: list[tuple[str, object, object]] = [("base", "", base)]
     for key, values in sweep.items():
         for v in values:

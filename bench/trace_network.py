@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ais.client.controller.main import MainModule
-from ais.client.controller.params import resolve_params
+from ais.client.controller.params import parse_override, resolve_params
 from ais.client.embedded import EmbeddedServer
 from ais.client.player import PlayerClient
 from ais.client.trial import TrialSpec, run_trial
@@ -53,15 +53,6 @@ class TracingMain(MainModule):
         })
 
 
-def _kv(text: str) -> tuple[str, object]:
-    key, _, raw = text.partition("=")
-    low = raw.strip().lower()
-    if low in ("true", "false"):
-        return key, low == "true"
-    try:
-        return key, float(raw)
-    except ValueError:
-        return key, raw
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -85,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
 
     params = resolve_params(a.params)
     if a.set:
-        params = params.with_values(dict(_kv(x) for x in a.set))
+        params = params.with_values(dict(parse_override(x) for x in a.set))
     spec = TrialSpec(robot=a.robot, controller=a.controller, genes=a.genes, params=params,
                      seed=a.seed, max_time_s=a.max_time)
     with EmbeddedServer(a.world, [a.robot], lockstep=True, seed=a.seed) as server:

@@ -305,6 +305,27 @@ def _describe(exc: ValidationError) -> str:
     return f"key '{dotted}': {msg}" + ("" if isinstance(got, dict) or got is None else f" (got {got!r})")
 
 
+def parse_value(raw: str) -> bool | int | float | str:
+    """A value typed on a command line (``true``, ``3``, ``0.5``, ``printed``), for a params key."""
+    text = raw.strip()
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_override(text: str) -> tuple[str, bool | int | float | str]:
+    """``KEY=VALUE`` (e.g. ``network.clip_p=true``) as (dotted key, value)."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ParamsError(f"override {text!r}: give KEY=VALUE, e.g. network.clip_p=true")
+    return key.strip(), parse_value(raw)
+
+
 def shipped_params() -> list[str]:
     """Names of the params files shipped with the package (``paper``: the defaults)."""
     return sorted(p.stem for p in paper_params_path().parent.glob("*.toml"))

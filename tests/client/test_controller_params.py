@@ -19,6 +19,7 @@ from ais.client.controller.params import (
     load_params,
     paper_params_path,
     params_text,
+    parse_override,
     shipped_params,
 )
 from ais.client.controller.profile import resolve_profile
@@ -141,3 +142,13 @@ def test_evolve_records_non_default_params_in_its_command() -> None:
     assert "--params" not in canonical_command(cfg, "g.txt")
     tuned = cfg.model_copy(update={"eval": EvalSettings(controller=ControllerParams().with_values({"reward.eta": 0.1}))})
     assert "--params calibrated.toml --out g.txt" in canonical_command(tuned, "g.txt", "calibrated.toml")
+
+
+def test_command_line_overrides_parse_to_typed_values_and_validate() -> None:
+    assert parse_override("network.clip_p=true") == ("network.clip_p", True)
+    assert parse_override("ga.size=3") == ("ga.size", 3) and parse_override("reward.eta=0.1") == ("reward.eta", 0.1)
+    assert parse_override("network.fitness=printed") == ("network.fitness", "printed")
+    with pytest.raises(ParamsError, match="KEY=VALUE"):
+        parse_override("network.clip_p")
+    p = ControllerParams().with_values(dict([parse_override("network.k1=0.6"), parse_override("behaviour.max_s=6")]))
+    assert p.network.k1 == 0.6 and p.behaviour.max_s == 6.0
