@@ -4,6 +4,9 @@ Python turns SIGINT into KeyboardInterrupt; a service manager's SIGTERM and a cl
 terminal's SIGHUP would otherwise kill the process on the spot and leave a real-time robot
 driving at its last set-point. Inside :func:`stop_on_signals` they raise :class:`Interrupted`
 (a KeyboardInterrupt), so every ``finally`` that stops the robot and closes the session runs.
+A process started with SIGINT ignored (a background job of a non-interactive shell, nohup)
+would not even see Ctrl-C or ``kill -INT``; inside the block SIGINT raises KeyboardInterrupt
+whatever disposition was inherited.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ def exit_code(exc: KeyboardInterrupt) -> int:
 @contextmanager
 def stop_on_signals() -> Iterator[None]:
     """Within the block, SIGTERM and SIGHUP raise Interrupted in the main thread (once: a
-    second one while the robot is being stopped is ignored, so the stop is not cut short)."""
+    second one while the robot is being stopped is ignored, so the stop is not cut short),
+    and SIGINT raises KeyboardInterrupt even if the process inherited it ignored."""
 
     def on_signal(signum: int, _frame: object) -> None:
         for s in SIGNALS:
@@ -39,6 +43,8 @@ def stop_on_signals() -> Iterator[None]:
         raise Interrupted(signum)
 
     previous = {s: signal.signal(s, on_signal) for s in SIGNALS}
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         yield
     finally:

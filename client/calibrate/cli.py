@@ -22,6 +22,8 @@ from typing import Annotated, Optional
 
 import typer
 
+from ais.client.stopsignals import exit_code, stop_on_signals
+
 _USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
 
 
@@ -102,10 +104,11 @@ def calibrate_cmd(
                    err=True)
 
     try:
-        result = calibrate(spec, base, seq, workers=n_workers, progress=None if as_json else say)
-    except KeyboardInterrupt:
+        with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C
+            result = calibrate(spec, base, seq, workers=n_workers, progress=None if as_json else say)
+    except KeyboardInterrupt as exc:
         typer.echo("aisc calibrate: interrupted; nothing written", err=True)
-        raise typer.Exit(code=130) from None
+        raise typer.Exit(code=exit_code(exc)) from None
     except _USER_ERRORS as exc:
         raise _fail(exc) from None
     best = result.best

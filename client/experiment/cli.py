@@ -26,6 +26,7 @@ import typer
 from pydantic import ValidationError
 
 from ais.client.experiment.plan import CONTROLLERS, ExperimentSettings, PlannedTrial
+from ais.client.stopsignals import exit_code, stop_on_signals
 from ais.client.experiment.store import TrialRecord
 
 _USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
@@ -173,13 +174,14 @@ def experiment_cmd(
     n_workers = workers or (os.cpu_count() or 1) + 1
     bars = _Bars(enabled=not as_json)
     try:
-        summary = run_experiment(db, settings, seq, new=new, workers=n_workers, scheduler=scheduler, progress=bars,
-                                 params=ctrl)
-    except KeyboardInterrupt:
+        with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C (finished trials are stored)
+            summary = run_experiment(db, settings, seq, new=new, workers=n_workers, scheduler=scheduler,
+                                     progress=bars, params=ctrl)
+    except KeyboardInterrupt as exc:
         bars.close()
         typer.echo("aisc experiment: interrupted; finished trials are stored: rerun the same command to resume",
                    err=True)
-        raise typer.Exit(code=130) from None
+        raise typer.Exit(code=exit_code(exc)) from None
     except _USER_ERRORS as exc:
         bars.close()
         raise _fail(cmd, exc) from None

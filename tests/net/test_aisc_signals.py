@@ -1,5 +1,6 @@
 """aisc stops the robot on SIGTERM and SIGHUP as on Ctrl-C: a real aisd in real time, a real
-aisc process, and a second client that watches the robot's speed in the data."""
+aisc process, and a second client that watches the robot's speed in the data. Also when aisc
+was started with SIGINT ignored (a background job of a non-interactive shell, nohup)."""
 
 from __future__ import annotations
 
@@ -14,16 +15,23 @@ from ais.client import PlayerClient, Position2dProxy
 from ais.client.embedded import EmbeddedServer
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT], ids=lambda s: s.name)
-def test_a_stop_signal_stops_the_robot_before_aisc_exits(signum):
+@pytest.mark.parametrize(
+    "signum, inherited_ignore",
+    [(signal.SIGTERM, False), (signal.SIGHUP, False), (signal.SIGINT, False), (signal.SIGINT, True)],
+    ids=["SIGTERM", "SIGHUP", "SIGINT", "SIGINT-inherited-ignored"],
+)
+def test_a_stop_signal_stops_the_robot_before_aisc_exits(signum, inherited_ignore):
     server = EmbeddedServer("W1", ["pioneer"], lockstep=False)
     aisc = None
     try:
         with PlayerClient(server.endpoint, timeout_s=10.0) as watcher:
             pos = Position2dProxy(watcher, robot="pioneer")
+            cmd = [sys.executable, "-m", "ais.client.cli", "run", "idiotypic", "--connect", server.endpoint,
+                   "--robot", "pioneer"]
+            if inherited_ignore:  # the shell ignores SIGINT and exec's aisc, which inherits that
+                cmd = ["sh", "-c", "trap '' INT; exec \"$@\"", "sh", *cmd]
             aisc = subprocess.Popen(
-                [sys.executable, "-m", "ais.client.cli", "run", "idiotypic", "--connect", server.endpoint,
-                 "--robot", "pioneer"],
+                cmd,
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                 env={**os.environ, "PYTHONFAULTHANDLER": "1"},  # SIGABRT dumps every thread's stack
             )
