@@ -327,12 +327,12 @@ def parse_override(text: str) -> tuple[str, bool | int | float | str]:
 
 
 def shipped_params() -> list[str]:
-    """Names of the params files shipped with the package (``paper``: the defaults)."""
+    """Names of the params files shipped with the package (``paper``: the defaults; ``calibrated``)."""
     return sorted(p.stem for p in paper_params_path().parent.glob("*.toml"))
 
 
 def params_path(path: str | Path) -> Path:
-    """A params file's path: a file, or the name of a shipped one (``paper``),
+    """A params file's path: a file, or the name of a shipped one (``paper``, ``calibrated``),
     as ``--world W2`` names a shipped world."""
     p = Path(path)
     if p.exists() or p.suffix or len(p.parts) != 1:
