@@ -69,10 +69,9 @@ def _relative(base: object, key: str, v: object) -> object:
     """'x0.5' means half the base's value (for knobs a calibration may have moved)."""
     if not (isinstance(v, str) and v.startswith("x")):
         return v
-    node = base
-    for part in key.split("."):
-        node = getattr(node, part)
-    return float(f"{float(node) * float(v[1:]):.4g}")
+    from ais.client.controller.dotted import get_dotted
+
+    return float(f"{float(get_dotted(base, key, 'sweep key')) * float(v[1:]):.4g}")
 
 
 def main(argv: list[str] | None = None) -> int:

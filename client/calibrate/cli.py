@@ -12,7 +12,6 @@ out first (the nearest candidate is written all the same), 2 for bad input.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shlex
@@ -128,7 +127,7 @@ def calibrate_cmd(
     if max_time is not None:
         cmd += ["--max-time", f"{max_time:g}"]
     cmd += ["--out", out.name]
-    genes_sha = hashlib.sha256(seq.text().encode()).hexdigest()
+    genes_sha = seq.digest()
     header = "\n".join([
         f"Calibrated by: {' '.join(shlex.quote(c) for c in cmd)}",
         f"Measured: mean e = {best.mean_e:.4f} over {n} idiotypic trials ({', '.join(spec.worlds)}, {spec.runs} each,"

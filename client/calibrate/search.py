@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from ais.client.controller.dotted import get_dotted
 from ais.client.controller.params import ControllerParams
 
 SEED_BITS = 31
@@ -161,10 +162,6 @@ def measure(params: ControllerParams, spec: CalibrationSpec, genes: object, pool
     return float(np.mean(es)), es, sum(int(c) for _, c in out)
 
 
-def _clip_log(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    return np.clip(x, np.log(lo), np.log(hi))
-
-
 def search_knobs(
     evaluate: Callable[[dict[str, float]], tuple[float, list[float], int]],
     knobs: dict[str, tuple[float, float]],
@@ -270,7 +267,7 @@ def calibrate(
     progress: Callable[[int, Candidate], None] | None = None,
 ) -> CalibrationResult:
     """Search the knobs for a mean e in the band (see the module doc)."""
-    start = {k: float(_get(base, k)) for k in spec.knobs}
+    start = {k: _get(base, k) for k in spec.knobs}
     with TrialPool(workers) as pool:
         best, history = search_knobs(
             lambda vals: measure(base.with_values(vals), spec, genes, pool), dict(spec.knobs), start,
@@ -285,15 +282,12 @@ def _round(v: float) -> float:
     return float(f"{v:.4g}")
 
 
-def _get(params: ControllerParams, key: str) -> object:
-    node: object = params
-    for part in key.split("."):
-        if not hasattr(node, part):
-            raise ValueError(f"knob {key!r}: no params field {part!r}")
-        node = getattr(node, part)
+def _get(params: ControllerParams, key: str) -> float:
+    """The numeric params field a knob names (ValueError naming the knob otherwise)."""
+    node = get_dotted(params, key, "knob")
     if not isinstance(node, (int, float)) or isinstance(node, bool):
         raise ValueError(f"knob {key!r}: not a number ({node!r})")
-    return node
+    return float(node)
 
 
 def check_knobs(base: ControllerParams, knobs: Sequence[str]) -> None:

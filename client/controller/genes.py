@@ -18,6 +18,7 @@ Either every set has such a line or none has (then all sets are equally fit).
 
 from __future__ import annotations
 
+import hashlib
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -115,6 +116,10 @@ class GeneticSequence:
             return np.full(self.n, 1.0 / self.n)
         return relative_fitness([r.time_s for r in self.results], [r.collisions for r in self.results], rho=rho,
                                 form=form)
+
+    def digest(self) -> str:
+        """sha256 of the canonical text (no header): a renamed or re-headed file is the same genes."""
+        return hashlib.sha256(self.text().encode()).hexdigest()
 
     def text(self, header: str = "") -> str:
         """The file text: optional header comment, task-result lines, then the gene blocks."""

@@ -24,6 +24,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ais.client.controller.antigen import Antigen
+from ais.client.controller.dotted import set_dotted
 from ais.proto.tomlfile import read_toml
 
 PAPER = "paper"
@@ -259,15 +260,7 @@ class ControllerParams(_Section):
         """A validated copy with dotted keys replaced, e.g. ``{"network.k1": 0.6}``."""
         data = self.file_dict()
         for key, value in values.items():
-            node = data
-            *head, last = key.split(".")
-            for part in head:
-                if not isinstance(node.get(part), dict):
-                    raise ValueError(f"params key {key!r}: no section {part!r}")
-                node = node[part]
-            if last not in node:
-                raise ValueError(f"params key {key!r}: no field {last!r} (have {', '.join(node)})")
-            node[last] = value
+            set_dotted(data, key, value, "params key")
         try:
             return ControllerParams.model_validate({**data, "period_s": self.period_s})
         except ValidationError as exc:

@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ais.client.controller.dotted import set_dotted
 from ais.proto.tomlfile import first_error, load_model
 
 PSI_RAD = 0.00683  # the paper's e-puck speed unit [rad]
@@ -104,15 +105,7 @@ class RobotProfile(_Spec):
         """A copy with dotted fields replaced, e.g. ``{'transfer.zeta': 1.2}``; validated."""
         data = self.model_dump()
         for key, value in values.items():
-            node = data
-            *head, last = key.split(".")
-            for part in head:
-                if part not in node or not isinstance(node[part], dict):
-                    raise ValueError(f"profile override {key!r}: no section {part!r}")
-                node = node[part]
-            if last not in node:
-                raise ValueError(f"profile override {key!r}: no field {last!r} (have {', '.join(node)})")
-            node[last] = value
+            set_dotted(data, key, value, "profile override")
         try:
             return RobotProfile.model_validate(data)
         except ValidationError as exc:

@@ -6,7 +6,6 @@ Resuming is running the same settings again: trials stored as ``ok`` are skipped
 
 from __future__ import annotations
 
-import hashlib
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -24,7 +23,7 @@ from ais.client.trial import TrialSpec
 
 def genes_digest(seq: GeneticSequence) -> str:
     """sha256 of the sequence's canonical text (no header), so equal genes give equal digests."""
-    return hashlib.sha256(seq.text().encode()).hexdigest()
+    return seq.digest()
 
 
 class Progress(Protocol):

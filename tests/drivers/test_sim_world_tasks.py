@@ -57,15 +57,20 @@ def _target_markers(lay) -> np.ndarray:
     return lay.segments[(lay.kinds == SEG_MARKER) & np.all(lay.rgb == rgb, axis=1)]
 
 
+def _hiding(world, lay) -> np.ndarray:
+    """The solid segments taller than the robot's camera: what can hide a target from it."""
+    cam = resolve_robot(world.robot).camera
+    assert cam is not None
+    return lay.segments[lay.solid & (lay.z_m[:, 1] > cam.mount_height_m)]
+
+
 @pytest.mark.parametrize("name", ["W1", "W2"])
 def test_no_door_sign_is_in_sight_from_a_maze_start(name: str) -> None:
     # Turning on the spot at the start shows no target marker: the robot must search.
     world = load_world(name)
-    cam = resolve_robot(world.robot).camera
-    assert cam is not None
     for seed in SEEDS:
         lay = build_layout(world, seed)
-        hiding = lay.segments[lay.solid & (lay.z_m[:, 1] > cam.mount_height_m)]
+        hiding = _hiding(world, lay)
         x, y, _ = lay.starts[0]
         for seg in _target_markers(lay):
             d = seg[2:] - seg[:2]
@@ -80,11 +85,9 @@ def test_no_door_sign_is_in_sight_from_a_maze_start(name: str) -> None:
 @pytest.mark.parametrize("name", ["W3", "W4"])
 def test_the_block_is_hidden_from_the_start(name: str) -> None:
     world = load_world(name)
-    cam = resolve_robot(world.robot).camera
-    assert cam is not None
     for seed in SEEDS:
         lay = build_layout(world, seed)
-        hiding = lay.segments[lay.solid & (lay.z_m[:, 1] > cam.mount_height_m)]
+        hiding = _hiding(world, lay)
         x, y, _ = lay.starts[0]
         bx, by = lay.block_center  # type: ignore[misc]
         assert segments_intersect(np.array([[x, y, bx, by]]), hiding).any(), f"{name} seed {seed}"
