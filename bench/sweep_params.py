@@ -46,14 +46,16 @@ DEFAULT_SWEEP: dict[str, list[object]] = {
 }
 
 
-def _run(job: tuple[str, str, int, object]) -> dict:
+def _run(job: tuple) -> dict:
+    """One trial: (world, controller, seed, params[, genes]) -> the row's figures."""
     from ais.client.trial import TrialSpec, run_embedded_trial
 
-    world, controller, seed, params = job
+    world, controller, seed, params, *rest = job
+    genes = rest[0] if rest else None
     for attempt in range(3):
         try:
             r = run_embedded_trial(world, "pioneer", TrialSpec(robot="pioneer", controller=controller,  # type: ignore
-                                                               seed=seed, params=params))
+                                                               seed=seed, params=params, genes=genes))
             break
         except RuntimeError as exc:
             if "did not start" not in str(exc) or attempt == 2:
@@ -63,6 +65,19 @@ def _run(job: tuple[str, str, int, object]) -> dict:
             "c": r.collisions}
 
 
+HEADER = ("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] |"
+          " median collisions idiotypic / RL-only | completed |")
+
+
+def row(name: str, rows: list[dict]) -> str:
+    """One Markdown row of the sweep's table from a setting's trials."""
+    idio = [r for r in rows if r["controller"] == "idiotypic"]
+    rl = [r for r in rows if r["controller"] == "rl"]
+    done = sum(r["completed"] for r in rows)
+    return (f"| {name} | {statistics.mean(r['e'] for r in idio):.3f} |"
+            f" {statistics.median(r['t'] for r in idio):.1f} | {statistics.median(r['t'] for r in rl):.1f} |"
+            f" {statistics.median(r['c'] for r in idio):g} / {statistics.median(r['c'] for r in rl):g} |"
+            f" {done}/{len(rows)} |")
 
 
 def _relative(base: object, key: str, v: object) -> object:
@@ -96,8 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     per = len(a.worlds) * 2 * len(a.seeds)
     print(f"{len(settings)} settings x {per} trials ({', '.join(a.worlds)}, seeds {a.seeds}), base"
           f" {'paper.toml' if a.params is None else a.params}", flush=True)
-    print("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] |"
-          " median collisions idiotypic / RL-only | completed |")
+    print(HEADER)
     print("|---|---|---|---|---|---|")
     with mp.get_context("spawn").Pool(a.workers) as pool:
         # One queue for all settings (ordered results): no worker idles at a setting's end
@@ -105,14 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         results = pool.imap(_run, jobs, chunksize=1)
         for k, (key, v, _) in enumerate(settings):
             rows = [next(results) for _ in range(per)]
-            idio = [r for r in rows if r["controller"] == "idiotypic"]
-            rl = [r for r in rows if r["controller"] == "rl"]
             name = "base" if key == "base" else f"`{key} = {str(v).lower() if isinstance(v, bool) else v}`"
-            done = sum(r["completed"] for r in rows)
-            print(f"| {name} | {statistics.mean(r['e'] for r in idio):.3f} |"
-                  f" {statistics.median(r['t'] for r in idio):.1f} | {statistics.median(r['t'] for r in rl):.1f} |"
-                  f" {statistics.median(r['c'] for r in idio):g} / {statistics.median(r['c'] for r in rl):g} |"
-                  f" {done}/{len(rows)} |", flush=True)
+            print(row(name, rows), flush=True)
     return 0
 
 

@@ -1,0 +1,120 @@
+"""One-at-a-time sweep of the GA's open choices: each setting evolves its own genes, then runs trials.
+
+    python bench/sweep_ga.py --out-dir runs/sweep_ga [--seeds 1 2] [--evolve-seed 1]
+        [--set KEY=V ...] [--workers 2]
+
+The GA's choices that the paper leaves open (``[ga]`` and ``[ga.limits]`` marked "this
+implementation" in paper.toml) act on the Pioneer only through the genes they evolve. So for
+every setting this runs ``aisc evolve --params <setting>.toml --seed S`` (the public command; the
+params file is paper.toml's values with the one key changed), then both controllers on W1-W4 with
+the sweep's trial seeds and those genes, and prints the row of ``bench/sweep_params.py`` plus the
+evolution's wall time, generations and best costs. Two reference rows come first: the shipped
+genes (which ``aisc evolve --seed 1`` reproduces) and the same base evolved with another seed,
+whose difference from the first is the spread one evolution seed alone gives. Genes already in
+``--out-dir`` are reused, so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from sweep_params import HEADER, _run, row
+
+# One value beside the base for each open choice (the base's value in the comment).
+DEFAULT_SWEEP: dict[str, object] = {
+    "ga.generations": 5,  # 10
+    "ga.patience": 1,  # 2
+    "ga.complete_fraction": 0.6,  # 0.8
+    "ga.elite": 0,  # 1
+    "ga.initial_score": 75.0,  # 50
+    "ga.replace_below": 10.0,  # 25
+    "ga.time_limit_s": 150.0,  # 300
+    "ga.limits.S": [400, 900],  # [200, 900]
+}
+
+
+def _slug(key: str, v: object) -> str:
+    text = "-".join(str(x) for x in v) if isinstance(v, list) else str(v)
+    return f"{key}={text}".replace("/", "_")
+
+
+def _evolve(aisc: Path, params_file: Path, genes: Path, seed: int) -> dict:
+    """``aisc evolve`` for one setting; its JSON summary (kept beside the genes)."""
+    summary_file = genes.with_suffix(".json")
+    if genes.exists() and summary_file.exists():
+        return json.loads(summary_file.read_text())
+    cmd = [str(aisc), "evolve", "--params", str(params_file), "--seed", str(seed), "--out", str(genes), "--json"]
+    if Path(f"{genes}.ckpt.json").exists():  # an interrupted evolution: go on from it
+        cmd.append("--resume")
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {done.returncode}: {done.stderr.strip()[-2000:]}")
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    summary_file.write_text(json.dumps(summary))
+    return summary
+
+
+def _evolution_cells(summary: dict | None) -> str:
+    if summary is None:
+        return " shipped | - | - |"
+    gens = "/".join(str(g) for g in summary["generations"])
+    best = "/".join(f"{b:.0f}" for b in summary["best_fitness"])
+    return f" {summary['total_wall_seconds'] / 60:.1f} min | {gens} | {best} |"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out-dir", type=Path, required=True, help="params files, genes and summaries")
+    ap.add_argument("--worlds", nargs="+", default=["W1", "W2", "W3", "W4"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--evolve-seed", type=int, default=1, help="seed of every setting's evolution")
+    ap.add_argument("--reference-seed", type=int, default=2, help="second evolution seed of the base")
+    ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V")
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args(argv)
+    from ais.client.controller.params import ControllerParams, params_text, parse_value
+
+    aisc = Path(sys.executable).parent / "aisc"
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    base = ControllerParams.paper()
+    sweep = DEFAULT_SWEEP if a.set is None else {
+        kv.split("=")[0]: json.loads(v) if (v := kv.split("=", 1)[1]).startswith("[") else parse_value(v)
+        for kv in a.set}
+    # (row name, params, evolution seed or None for the shipped genes)
+    settings: list[tuple[str, ControllerParams, int | None]] = [
+        ("base (shipped genes)", base, None),
+        (f"base, `aisc evolve --seed {a.reference_seed}`", base, a.reference_seed)]
+    for key, v in sweep.items():
+        settings.append((f"`{key} = {v}`", base.with_values({key: v}), a.evolve_seed))
+    per = len(a.worlds) * 2 * len(a.seeds)
+    print(f"{len(settings)} settings, each evolved with seed {a.evolve_seed} then {per} trials"
+          f" ({', '.join(a.worlds)}, seeds {a.seeds}); base paper.toml", flush=True)
+    print(HEADER + " evolution wall | generations per population | best t + c per population |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    slugs = ["base-shipped", f"base-seed{a.reference_seed}"] + [_slug(k, v) for k, v in sweep.items()]
+    with mp.get_context("spawn").Pool(a.workers) as pool:
+        for (name, params, seed), slug in zip(settings, slugs):
+            genes = None
+            summary = None
+            if seed is not None:
+                pf = a.out_dir / f"{slug}.toml"
+                pf.write_text(params_text(params, header=f"bench/sweep_ga.py setting {name}"))
+                genes = a.out_dir / f"{slug}.txt"
+                t0 = time.monotonic()
+                summary = _evolve(aisc, pf, genes, seed)
+                print(f"  evolved {genes} in {time.monotonic() - t0:.0f} s", file=sys.stderr, flush=True)
+            jobs = [(w, c, s, params, genes) for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
+            rows = pool.map(_run, jobs, chunksize=1)
+            (a.out_dir / f"{slug}.trials.json").write_text(json.dumps(rows))
+            print(row(name, rows) + _evolution_cells(summary), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
