@@ -1,17 +1,20 @@
 """One-at-a-time sweep of the GA's open choices: each setting evolves its own genes, then runs trials.
 
     python bench/sweep_ga.py --out-dir runs/sweep_ga [--seeds 1 2] [--evolve-seed 1]
-        [--set KEY=V ...] [--workers 2]
+        [--reference-seeds 2 3] [--set KEY=V ...] [--workers 2]
 
 The GA's choices that the paper leaves open (``[ga]`` and ``[ga.limits]`` marked "this
 implementation" in paper.toml) act on the Pioneer only through the genes they evolve. So for
 every setting this runs ``aisc evolve --params <setting>.toml --seed S`` (the public command; the
 params file is paper.toml's values with the one key changed), then both controllers on W1-W4 with
 the sweep's trial seeds and those genes, and prints the row of ``bench/sweep_params.py`` plus the
-evolution's wall time, generations and best costs. Two reference rows come first: the shipped
-genes (which ``aisc evolve --seed 1`` reproduces) and the same base evolved with another seed,
-whose difference from the first is the spread one evolution seed alone gives. Genes already in
-``--out-dir`` are reused, so an interrupted sweep resumes where it stopped.
+evolution's wall time, generations and best costs, and what the genes give the network: in how
+many of the 8 columns the antigenic set (the column's best score) holds an idiotope anywhere
+(without one, eq. (2) stimulates nobody), and how many of the 40 scores sit at 100. Reference
+rows come first: the shipped genes (which ``aisc evolve --seed 1`` reproduces) and the same base
+evolved with other seeds, whose differences are the spread one evolution seed alone gives. Genes
+and trial results already in ``--out-dir`` are reused, so an interrupted sweep resumes where it
+stopped and a finished one reprints its table (delete the directory to measure again).
 """
 
 from __future__ import annotations
@@ -26,17 +29,35 @@ from pathlib import Path
 
 from sweep_params import HEADER, _run, row
 
-# One value beside the base for each open choice (the base's value in the comment).
-DEFAULT_SWEEP: dict[str, object] = {
-    "ga.generations": 5,  # 10
-    "ga.patience": 1,  # 2
-    "ga.complete_fraction": 0.6,  # 0.8
-    "ga.elite": 0,  # 1
-    "ga.initial_score": 75.0,  # 50
-    "ga.replace_below": 10.0,  # 25
-    "ga.time_limit_s": 150.0,  # 300
-    "ga.limits.S": [400, 900],  # [200, 900]
-}
+# Values beside the base for each open choice (the base's value in the comment). The cap on
+# generations gets two: it is what ends every population of the base (docs/fidelity.md).
+DEFAULT_SWEEP: list[tuple[str, object]] = [
+    ("ga.generations", 5),  # 10
+    ("ga.generations", 20),
+    ("ga.patience", 1),  # 2
+    ("ga.complete_fraction", 0.6),  # 0.8
+    ("ga.elite", 0),  # 1
+    ("ga.initial_score", 75.0),  # 50
+    ("ga.replace_below", 10.0),  # 25
+    ("ga.time_limit_s", 150.0),  # 300
+    ("ga.limits.S", [400, 900]),  # [200, 900]
+]
+
+
+def genes_structure(genes: Path | None) -> str:
+    """Two table cells: columns whose antigenic set holds an idiotope; scores at 100."""
+    import numpy as np
+
+    from ais.client.controller.genes import default_genes_path, read_genes
+    from ais.client.controller.network import ImmuneNetwork
+    from ais.client.controller.params import NetworkParams
+
+    seq = read_genes(genes if genes is not None else default_genes_path())
+    net = ImmuneNetwork(seq, NetworkParams(), rng=np.random.default_rng(0))
+    antigenic = np.argmax(net.P, axis=0)  # per column, the set with the best score
+    holds = net.I.any(axis=1)  # per set: holds the idiotope in some column
+    scores = seq.scores()
+    return f" {int(holds[antigenic].sum())}/8 | {int((scores >= 100).sum())}/{scores.size} |"
 
 
 def _slug(key: str, v: object) -> str:
@@ -44,11 +65,15 @@ def _slug(key: str, v: object) -> str:
     return f"{key}={text}".replace("/", "_")
 
 
-def _evolve(aisc: Path, params_file: Path, genes: Path, seed: int) -> dict:
+def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) -> dict:
     """``aisc evolve`` for one setting; its JSON summary (kept beside the genes)."""
     summary_file = genes.with_suffix(".json")
     if genes.exists() and summary_file.exists():
-        return json.loads(summary_file.read_text())
+        head = genes.read_text().split("# antigen", 1)[0]
+        # Reuse only genes made by this setting and seed (the header names both).
+        if f" --seed {seed} " in head and f"params sha256 {digest}" in head:
+            return json.loads(summary_file.read_text())
+        raise SystemExit(f"{genes}: made by another setting or seed; delete it or use another --out-dir")
     cmd = [str(aisc), "evolve", "--params", str(params_file), "--seed", str(seed), "--out", str(genes), "--json"]
     if Path(f"{genes}.ckpt.json").exists():  # an interrupted evolution: go on from it
         cmd.append("--resume")
@@ -74,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", nargs="+", default=["W1", "W2", "W3", "W4"])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--evolve-seed", type=int, default=1, help="seed of every setting's evolution")
-    ap.add_argument("--reference-seed", type=int, default=2, help="second evolution seed of the base")
+    ap.add_argument("--reference-seeds", type=int, nargs="*", default=[2, 3],
+                    help="other evolution seeds of the base (the spread of one seed)")
     ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
@@ -83,23 +109,24 @@ def main(argv: list[str] | None = None) -> int:
     aisc = Path(sys.executable).parent / "aisc"
     a.out_dir.mkdir(parents=True, exist_ok=True)
     base = ControllerParams.paper()
-    sweep = DEFAULT_SWEEP if a.set is None else {
-        kv.split("=")[0]: json.loads(v) if (v := kv.split("=", 1)[1]).startswith("[") else parse_value(v)
-        for kv in a.set}
-    # (row name, params, evolution seed or None for the shipped genes)
-    settings: list[tuple[str, ControllerParams, int | None]] = [
-        ("base (shipped genes)", base, None),
-        (f"base, `aisc evolve --seed {a.reference_seed}`", base, a.reference_seed)]
-    for key, v in sweep.items():
-        settings.append((f"`{key} = {v}`", base.with_values({key: v}), a.evolve_seed))
+    sweep = DEFAULT_SWEEP if a.set is None else [
+        (kv.split("=")[0], json.loads(v) if (v := kv.split("=", 1)[1]).startswith("[") else parse_value(v))
+        for kv in a.set]
+    # (row name, params, evolution seed or None for the shipped genes, file stem)
+    settings: list[tuple[str, ControllerParams, int | None, str]] = [("base (shipped genes)", base, None, "base-shipped")]
+    for seed in a.reference_seeds:
+        settings.append((f"base, `aisc evolve --seed {seed}`", base, seed, f"base-seed{seed}"))
+    for key, v in sweep:
+        settings.append((f"`{key} = {v}`", base.with_values({key: v}), a.evolve_seed, _slug(key, v)))
     per = len(a.worlds) * 2 * len(a.seeds)
-    print(f"{len(settings)} settings, each evolved with seed {a.evolve_seed} then {per} trials"
-          f" ({', '.join(a.worlds)}, seeds {a.seeds}); base paper.toml", flush=True)
-    print(HEADER + " evolution wall | generations per population | best t + c per population |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    slugs = ["base-shipped", f"base-seed{a.reference_seed}"] + [_slug(k, v) for k, v in sweep.items()]
+    print(f"{len(settings)} rows: the base's genes evolved with seeds 1 (shipped), {a.reference_seeds}, then"
+          f" each setting's with seed {a.evolve_seed}; {per} trials each ({', '.join(a.worlds)}, seeds"
+          f" {a.seeds}); base paper.toml", flush=True)
+    print(HEADER + " evolution wall | generations per population | best t + c per population |"
+          " antigenic set holds an idiotope | scores at 100 |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     with mp.get_context("spawn").Pool(a.workers) as pool:
-        for (name, params, seed), slug in zip(settings, slugs):
+        for name, params, seed, slug in settings:
             genes = None
             summary = None
             if seed is not None:
@@ -107,12 +134,18 @@ def main(argv: list[str] | None = None) -> int:
                 pf.write_text(params_text(params, header=f"bench/sweep_ga.py setting {name}"))
                 genes = a.out_dir / f"{slug}.txt"
                 t0 = time.monotonic()
-                summary = _evolve(aisc, pf, genes, seed)
-                print(f"  evolved {genes} in {time.monotonic() - t0:.0f} s", file=sys.stderr, flush=True)
+                fresh = not genes.exists()
+                summary = _evolve(aisc, pf, params.digest(), genes, seed)
+                print(f"  {'evolved' if fresh else 'reused'} {genes} ({time.monotonic() - t0:.0f} s)",
+                      file=sys.stderr, flush=True)
             jobs = [(w, c, s, params, genes) for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
-            rows = pool.map(_run, jobs, chunksize=1)
-            (a.out_dir / f"{slug}.trials.json").write_text(json.dumps(rows))
-            print(row(name, rows) + _evolution_cells(summary), flush=True)
+            cached = a.out_dir / f"{slug}.trials.{'-'.join(a.worlds)}.seeds{'-'.join(map(str, a.seeds))}.json"
+            if cached.exists():
+                rows = json.loads(cached.read_text())
+            else:
+                rows = pool.map(_run, jobs, chunksize=1)
+                cached.write_text(json.dumps(rows))
+            print(row(name, rows) + _evolution_cells(summary) + genes_structure(genes), flush=True)
     return 0
 
 
