@@ -88,8 +88,6 @@ def summarise(rows: list[dict]) -> dict:
     }
 
 
-
-
 def _fmt(v: float | None, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 

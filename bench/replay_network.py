@@ -23,7 +23,7 @@ import numpy as np
 
 from ais.client.controller.genes import GeneticSequence, read_genes, default_genes_path
 from ais.client.controller.network import ImmuneNetwork
-from ais.client.controller.params import NetworkParams
+from ais.client.controller.params import NetworkParams, parse_override
 
 GRID = {
     "b": [50.0, 100.0, 200.0, 500.0, 1000.0],
@@ -80,10 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         write_genes(a.write, seq.sets, seq.results)
         print(f"wrote {a.write}")
         return 0
-    base = {}
-    for kv in a.set:
-        k, v = kv.split("=")
-        base[k] = {"true": True, "false": False}.get(v.lower(), v)
+    base = dict(parse_override(kv) for kv in a.set)
     base_p = NetworkParams(**base)
     net = ImmuneNetwork(seq, base_p, rng=np.random.default_rng(0))
     holders = sorted(set(np.argmax(net.I, axis=0).tolist()))

@@ -65,14 +65,15 @@ def _slug(key: str, v: object) -> str:
     return f"{key}={text}".replace("/", "_")
 
 
-def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) -> dict:
-    """``aisc evolve`` for one setting; its JSON summary (kept beside the genes)."""
+def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) -> tuple[dict, bool]:
+    """``aisc evolve`` for one setting: its JSON summary (kept beside the genes), and whether
+    the genes were already there."""
     summary_file = genes.with_suffix(".json")
     if genes.exists() and summary_file.exists():
         head = genes.read_text().split("# antigen", 1)[0]
         # Reuse only genes made by this setting and seed (the header names both).
         if f" --seed {seed} " in head and f"params sha256 {digest}" in head:
-            return json.loads(summary_file.read_text())
+            return json.loads(summary_file.read_text()), True
         raise SystemExit(f"{genes}: made by another setting or seed; delete it or use another --out-dir")
     cmd = [str(aisc), "evolve", "--params", str(params_file), "--seed", str(seed), "--out", str(genes), "--json"]
     if Path(f"{genes}.ckpt.json").exists():  # an interrupted evolution: go on from it
@@ -82,7 +83,7 @@ def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) 
         raise RuntimeError(f"{' '.join(cmd)} exited {done.returncode}: {done.stderr.strip()[-2000:]}")
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     summary_file.write_text(json.dumps(summary))
-    return summary
+    return summary, False
 
 
 def _evolution_cells(summary: dict | None) -> str:
@@ -104,14 +105,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args(argv)
-    from ais.client.controller.params import ControllerParams, params_text, parse_value
+    from ais.client.controller.params import ControllerParams, params_text, parse_override
 
     aisc = Path(sys.executable).parent / "aisc"
     a.out_dir.mkdir(parents=True, exist_ok=True)
     base = ControllerParams.paper()
+    # KEY=V as every override is read, and KEY=[lo, hi] for an attribute limit
     sweep = DEFAULT_SWEEP if a.set is None else [
-        (kv.split("=")[0], json.loads(v) if (v := kv.split("=", 1)[1]).startswith("[") else parse_value(v))
-        for kv in a.set]
+        (k, json.loads(kv.split("=", 1)[1]) if isinstance(v, str) and v.startswith("[") else v)
+        for kv in a.set for k, v in [parse_override(kv)]]
     # (row name, params, evolution seed or None for the shipped genes, file stem)
     settings: list[tuple[str, ControllerParams, int | None, str]] = [("base (shipped genes)", base, None, "base-shipped")]
     for seed in a.reference_seeds:
@@ -134,9 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                 pf.write_text(params_text(params, header=f"bench/sweep_ga.py setting {name}"))
                 genes = a.out_dir / f"{slug}.txt"
                 t0 = time.monotonic()
-                fresh = not genes.exists()
-                summary = _evolve(aisc, pf, params.digest(), genes, seed)
-                print(f"  {'evolved' if fresh else 'reused'} {genes} ({time.monotonic() - t0:.0f} s)",
+                summary, reused = _evolve(aisc, pf, params.digest(), genes, seed)
+                print(f"  {'reused' if reused else 'evolved'} {genes} ({time.monotonic() - t0:.0f} s)",
                       file=sys.stderr, flush=True)
             jobs = [(w, c, s, params, genes) for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
             cached = a.out_dir / f"{slug}.trials.{'-'.join(a.worlds)}.seeds{'-'.join(map(str, a.seeds))}.json"

@@ -47,11 +47,10 @@ DEFAULT_SWEEP: dict[str, list[object]] = {
 
 
 def _run(job: tuple) -> dict:
-    """One trial: (world, controller, seed, params[, genes]) -> the row's figures."""
+    """One trial: (world, controller, seed, params, genes or None for the shipped) -> the row's figures."""
     from ais.client.trial import TrialSpec, run_embedded_trial
 
-    world, controller, seed, params, *rest = job
-    genes = rest[0] if rest else None
+    world, controller, seed, params, genes = job
     for attempt in range(3):
         try:
             r = run_embedded_trial(world, "pioneer", TrialSpec(robot="pioneer", controller=controller,  # type: ignore
@@ -107,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         for v in values:
             v = _relative(base, key, v)
             settings.append((key, v, base.with_values({key: v})))
-    jobs = [(w, c, s, p) for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
+    jobs = [(w, c, s, p, None) for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
     per = len(a.worlds) * 2 * len(a.seeds)
     print(f"{len(settings)} settings x {per} trials ({', '.join(a.worlds)}, seeds {a.seeds}), base"
           f" {'paper.toml' if a.params is None else a.params}", flush=True)

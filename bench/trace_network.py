@@ -53,8 +53,6 @@ class TracingMain(MainModule):
         })
 
 
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--world", default="W3")

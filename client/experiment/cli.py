@@ -145,7 +145,7 @@ def experiment_cmd(
 ) -> None:
     """Run the paper's trials (pairs of idiotypic and RL-only trials per world) into a database; resumable."""
     from ais.client.controller.params import load_params
-    from ais.client.experiment.run import genes_digest, run_experiment
+    from ais.client.experiment.run import run_experiment
     from ais.client.trial import load_genes
 
     cmd = "experiment"
@@ -161,7 +161,7 @@ def experiment_cmd(
         settings = ExperimentSettings(
             worlds=tuple(world or ("W1", "W2", "W3", "W4")), runs=runs,
             controllers=tuple(c.strip() for c in controllers.split(",") if c.strip()), robot=robot, seed=seed,
-            genes_digest=genes_digest(seq), max_time_s=max_time,
+            genes_digest=seq.digest(), max_time_s=max_time,
             params_digest=ctrl.digest() if ctrl is not None else "",
         )
         check_names(list(settings.worlds), settings.robot)

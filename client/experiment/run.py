@@ -21,11 +21,6 @@ from ais.client.controller.params import ControllerParams
 from ais.client.trial import TrialSpec
 
 
-def genes_digest(seq: GeneticSequence) -> str:
-    """sha256 of the sequence's canonical text (no header), so equal genes give equal digests."""
-    return seq.digest()
-
-
 class Progress(Protocol):
     """What the runner tells a progress display."""
 
@@ -70,7 +65,7 @@ def run_experiment(
     params: ControllerParams | None = None,
 ) -> RunSummary:
     """Run every planned trial not yet stored as ok; returns the summary."""
-    if genes_digest(genes) != settings.genes_digest:
+    if genes.digest() != settings.genes_digest:
         raise ValueError("the genes do not match the settings' genes_digest")
     if (params.digest() if params is not None else "") != settings.params_digest:
         raise ValueError("the controller params do not match the settings' params_digest")

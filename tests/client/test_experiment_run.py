@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from ais.client.experiment.plan import ExperimentSettings
-from ais.client.experiment.run import genes_digest, run_experiment
+from ais.client.experiment.run import run_experiment
 from ais.client.experiment.runner import TrialTask, TrialWorker
 from ais.client.experiment.store import Store, TrialRecord
 from ais.client.trial import TrialSpec, load_genes
@@ -43,7 +43,7 @@ def _results(db: Path) -> dict[tuple[str, str, int], dict]:
 
 def _small_settings() -> ExperimentSettings:
     return ExperimentSettings(worlds=WORLDS, runs=3, controllers=("idiotypic", "rl"), robot="pioneer", seed=3,
-                              genes_digest=genes_digest(load_genes(None)), max_time_s=20.0)
+                              genes_digest=load_genes(None).digest(), max_time_s=20.0)
 
 
 @pytest.fixture(scope="module")
