@@ -90,7 +90,8 @@ def _say(line: str) -> None:
 
 def _mode_errors(connect: str | None, given: dict[str, bool]) -> None:
     """Options that have no effect in the chosen mode are an error, not ignored."""
-    embedded_only = [("--world", "the server's world is the one it serves"), ("--cpu", "start aisd with --cpu")]
+    embedded_only = [("--world", "the server's world is the one it serves"), ("--cpu", "start aisd with --cpu"),
+                     ("--transport", "--connect always reaches its server over Zenoh")]
     connect_only = [("--reset", "the embedded server starts a fresh world with --seed"),
                     ("--config", "the embedded server and aisc share a private loopback link"),
                     ("--prefix", "the embedded server uses its own")]
@@ -164,6 +165,12 @@ def run(
         typer.Option("--target-color", help="0xRRGGBB colour to track (default: the world's task; needed without one)"),
     ] = None,
     record: Annotated[Optional[Path], typer.Option("--record", help="record the trial into this MCAP file")] = None,
+    transport: Annotated[
+        Optional[str],
+        typer.Option("--transport", help="embedded server: inproc (a server core in this process) or zenoh (an aisd"
+                     " child process, which a recorder or a live view can attach to)  [default: inproc; zenoh with"
+                     " --record or --cpu]"),
+    ] = None,
 ) -> None:
     """Run one trial: until the world's task is done or the time limit.
 
@@ -173,6 +180,7 @@ def run(
     """
     from ais.client.controller.params import resolve_params
     from ais.client.controller.profile import resolve_profile
+    from ais.client.embedded import check_transport
     from ais.client.tools.trialhooks import trial_hooks
     from ais.client.trial import TrialSpec, load_genes, run_embedded_trial, run_trial
 
@@ -180,7 +188,8 @@ def run(
     try:
         with stop_on_signals():
             _mode_errors(connect, {"--world": world is not None, "--cpu": cpu is not None, "--reset": reset,
-                                   "--config": config is not None, "--prefix": prefix is not None})
+                                   "--config": config is not None, "--prefix": prefix is not None,
+                                   "--transport": transport is not None})
             target = _color(target_color) if target_color is not None else None
             seq = load_genes(genes)
             ctrl = resolve_params(params)
@@ -196,10 +205,14 @@ def run(
             hooks = dict(record=record, bar=not as_json, limit_s=max_time)
             if connect is None:
                 platform, wname = robot or "pioneer", world or "W2"
-                _say(f"starting an embedded lockstep aisd: world {wname}, robot {platform}, seed {seed or 0}")
+                how = check_transport(transport) if transport is not None else (
+                    "zenoh" if record is not None or cpu is not None else "inproc")
+                where = "in this process" if how == "inproc" else "as a child process (zenoh)"
+                _say(f"starting an embedded lockstep aisd {where}: world {wname}, robot {platform}, seed {seed or 0}")
                 spec = TrialSpec(robot=platform, **spec_args)
                 result = run_embedded_trial(wname, platform, spec, progress=_say, timeout_s=timeout, cpu=cpu,
-                                            attach=lambda c: trial_hooks(c, c.world_info().robots[0].name, **hooks))
+                                            attach=lambda c: trial_hooks(c, c.world_info().robots[0].name, **hooks),
+                                            transport=how)
             else:
                 from ais.client.player import PlayerClient
 

@@ -1,6 +1,12 @@
-"""Start an aisd server as a child process (``python -m ais.server serve ...``).
+"""Embedded lockstep servers: a server core in this process, or aisd as a child process.
 
-The client never imports the server: it runs it. The child listens on a free loopback port,
+:func:`open_embedded` gives a connected PlayerClient on a lockstep server of its own, by the
+``transport`` asked for: ``"inproc"`` (the default of every batch command: a server core in
+this process, ``ais.client.inproc``) or ``"zenoh"`` (an aisd child process on a free loopback
+port, reached over Zenoh like any remote server: what a recorder or a live view attaches to).
+
+For the child process the client never imports the server: it runs it
+(``python -m ais.server serve ...``). The child listens on a free loopback port,
 and :class:`EmbeddedServer` returns once the server logs that it is ready, or raises with the
 server's own error line if it exits first (waiting for the exit, not only for the end of its
 output, so the error always wins the race against the client's "no server" error). The child
@@ -17,6 +23,10 @@ import subprocess
 import sys
 import threading
 from collections.abc import Sequence
+from typing import Any, Literal
+
+TransportName = Literal["inproc", "zenoh"]
+TRANSPORTS: tuple[str, ...] = ("inproc", "zenoh")
 
 
 def free_tcp_port(host: str = "127.0.0.1") -> int:
@@ -113,3 +123,86 @@ class EmbeddedServer:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+TRANSPORT_HELP = ("inproc: each worker runs its trials on a server core in its own process; zenoh: on an aisd"
+                  " child process over Zenoh (the results are the same)")
+
+
+def default_workers(transport: str) -> int:
+    """Local workers when none are asked for: one per usable CPU in process (a trial there
+    keeps one core busy); one more than that over Zenoh, where a worker's client and server
+    wait on each other every step and the extra worker fills those gaps."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return cpus if transport == "inproc" else cpus + 1
+
+
+def check_transport(name: str) -> TransportName:
+    """``name`` if it is a transport an embedded server can use, else ValueError naming them."""
+    if name not in TRANSPORTS:
+        raise ValueError(f"--transport {name!r}: choose {' or '.join(TRANSPORTS)}")
+    return name  # type: ignore[return-value]
+
+
+class Embedded:
+    """A PlayerClient on a lockstep server of its own; a context manager that closes both.
+
+    ``server`` is the aisd child process with the ``zenoh`` transport, None in process.
+    """
+
+    def __init__(self, client: Any, server: EmbeddedServer | None) -> None:
+        self.client = client
+        self.server = server
+
+    def close(self) -> None:
+        """Close the client (in process: the core and its drivers), then stop the child."""
+        try:
+            self.client.close()
+        finally:
+            if self.server is not None:
+                self.server.stop()
+
+    def __enter__(self) -> "Embedded":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_embedded(
+    world: str,
+    robots: Sequence[str] = ("pioneer",),
+    *,
+    seed: int = 0,
+    transport: str = "inproc",
+    timeout_s: float = 30.0,
+    cpu: int | None = None,
+    start_tries: int = 1,
+) -> Embedded:
+    """A client on a lockstep server of ``world`` built with ``seed`` for ``robots``.
+
+    ``transport`` "inproc" runs the server core here; "zenoh" starts aisd as a child process
+    (``cpu``: its engine thread alone on that CPU; ``start_tries``: starts before giving up,
+    for a busy machine). Raises ValueError for bad input, RuntimeError if aisd does not start.
+    """
+    from ais.client.player import PlayerClient
+
+    if check_transport(transport) == "inproc":
+        if cpu is not None:
+            raise ValueError("--cpu pins the engine thread of an aisd child process: use it with --transport zenoh")
+        return Embedded(PlayerClient.in_process(world, robots, seed=seed, timeout_s=timeout_s), None)
+    server = None
+    for attempt in range(start_tries):
+        try:
+            server = EmbeddedServer(world, robots, lockstep=True, seed=seed, cpu=cpu)
+            break
+        except RuntimeError as exc:  # an aisd that did not come up (a busy machine): try again
+            if attempt == start_tries - 1 or "unknown" in str(exc):
+                raise
+    assert server is not None
+    try:
+        client = PlayerClient(server.endpoint, prefix=server.prefix, timeout_s=timeout_s, env_config=False)
+    except BaseException:
+        server.stop()
+        raise
+    return Embedded(client, server)

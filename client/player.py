@@ -1,18 +1,14 @@
 """PlayerClient: one connection to an aisd server, as libplayerc++'s PlayerClient is.
 
-The client opens a Zenoh session in client mode, waits (bounded) for the server's liveliness
-token and its world info, and subscribes to the server's frames (``sim/frame``): one sample
-per world step holding its clock tick and the data of every device, the same payloads the
-server puts on the per-device keys. :meth:`PlayerClient.read` takes the newest frame (real
-time) or the frame that answers its step request (lockstep) and decodes the data of the
-devices that proxies asked for, so after ``read()`` every proxy shows the same step. In
-lockstep a step is one sample each way: the StepReq carries the commands held since the last
-step, the Frame carries the whole step back.
-
-Channels, not Python callbacks: a callback takes the GIL on Zenoh's network thread for every
-sample and must then wake the reading thread; a channel is filled without Python and wakes
-the reader once. A small watchdog thread bounds every wait: it drops a session-local empty
-sample into the frame ring when a wait outlives ``timeout_s`` or the server's token goes.
+The client talks to its server through a transport (``ais.client.transport``): by default a
+Zenoh session to an aisd anywhere on the network (``ais.client.transport_zenoh``), or a
+server core in this same process (:meth:`PlayerClient.in_process`, ``ais.client.inproc``) for
+batch work. Either way the server sends one frame per world step holding its clock tick and
+the data of every device. :meth:`PlayerClient.read` takes the newest frame (real time) or the
+frame that answers its step request (lockstep) and decodes the data of the devices that
+proxies asked for, so after ``read()`` every proxy shows the same step. In lockstep a step is
+one exchange: the step request carries the commands held since the last step, the frame
+carries the whole step back.
 
     with PlayerClient("tcp/127.0.0.1:7447") as client:
         pos = Position2dProxy(client, robot="pioneer")
@@ -29,30 +25,20 @@ import random
 import re
 import socket
 import sys
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
-import zenoh
 from pydantic import BaseModel
 
-from ais.client.errors import (
-    ControlHeld,
-    RequestFailed,
-    SchemaMismatch,
-    ServerLost,
-    ServerNotFound,
-    ServerTimeout,
-    UnknownDevice,
-)
+from ais.client.errors import ControlHeld, RequestFailed, SchemaMismatch, ServerNotFound, ServerTimeout, UnknownDevice
+from ais.client.transport import FrameData, Transport
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
 from ais.proto.control import ControlReq, ControlState
 from ais.proto.sim import (
     Clock,
-    Frame,
     InfoReq,
     MapReq,
     ResetReq,
@@ -63,9 +49,8 @@ from ais.proto.sim import (
     TimeMode,
     WorldInfo,
     WorldMap,
-    step_payload,
 )
-from ais.proto.transport import DEFAULT_CONNECT, config_file_in_use, open_session, session_config
+from ais.proto.transport import DEFAULT_CONNECT
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -76,10 +61,8 @@ def client_label() -> str:
     raw = f"{prog}-{os.getpid()}@{socket.gethostname()}"
     return re.sub(r"[^A-Za-z0-9_.@\-]", "_", raw)[:80]
 
-_BLOCK = zenoh.CongestionControl.BLOCK
-_FRAME_RING = 64  # frames kept for read(); older ones are of no use to anybody
+
 LOCKSTEP_SPIN_S = 0.002  # [s] default: how long a lockstep read() polls before a blocking wait
-_LOCAL = zenoh.Locality.SESSION_LOCAL
 log = logging.getLogger("ais.client")
 
 
@@ -93,6 +76,7 @@ class PlayerClient:
     file named by ``$ZENOH_CONFIG`` if set, unless ``env_config`` is False (see
     ais.proto.transport for the precedence). ``spin_s``: in lockstep, how long read() polls
     for the answering frame (yielding the CPU between polls) before it blocks; 0 always blocks.
+    ``transport``: an open transport to use instead of a Zenoh session (see :meth:`in_process`).
 
     A frame that does not decode (another sender's, another version's, garbage) is counted
     in ``decode_errors`` and ``bad_frames`` (per kind), logged once per kind, and skipped.
@@ -107,163 +91,101 @@ class PlayerClient:
         config_file: str | Path | None = None,
         spin_s: float = LOCKSTEP_SPIN_S,
         env_config: bool = True,
+        transport: Transport | None = None,
     ) -> None:
         if not timeout_s > 0:
             raise ValueError(f"timeout_s {timeout_s!r}: must be > 0")
         if not spin_s >= 0:
             raise ValueError(f"spin_s {spin_s!r}: must be >= 0")
         self.spin_s = float(spin_s)
-        self.keys = KeyLayout(prefix)
+        self.keys = KeyLayout(prefix) if transport is None else transport.keys  # type: ignore[attr-defined]
         self.timeout_s = float(timeout_s)
-        self.endpoints = [connect] if isinstance(connect, str) else list(connect)
-        self._where = ", ".join(self.endpoints)
         # device path -> (data key, type, where a bad payload is said to be)
         self._wanted: dict[str, tuple[str, type[BaseModel], str]] = {}
         self._view: dict[str, BaseModel] = {}  # data key -> what proxies read, set by read()/reset()
         self._clock: Clock | None = None  # the clock of that frame
-        self._server_up = threading.Event()
-        self._lost = False
-        self._wait: tuple[int, float] | None = None  # (id, monotonic start) of the blocked wait
-        self._waits = 0
-        self._timed_out = 0  # id of the last wait the watchdog gave up on
         self.decode_errors = 0  # payloads from the server that failed to decode
         self.bad_frames: dict[str, int] = {}  # frames (or data in them) that failed, per kind
-        self._pubs: dict[str, zenoh.Publisher] = {}
-        self._pending: dict[str, tuple[str, bytes]] = {}  # lockstep: cmd key -> (device path, payload)
+        # lockstep: cmd key -> (device path, payload or message)
+        self._pending: dict[str, tuple[str, bytes | BaseModel]] = {}
         self._cmd_paths: dict[str, str] = {}  # cmd key -> device path
         self._closed = False
         self._step_id = random.SystemRandom().randrange(1, 2**31)  # distinct from other clients'
         self._commanded: set[str] = set()  # device paths this client has sent commands to
         self._others: dict[str, str] = {}  # of those, the ones another client held at the last read
         self._granted: dict[str, int] = {}  # device path -> server step its take_control was granted at
-        self._watchdog: threading.Thread | None = None
-        deadline = time.monotonic() + self.timeout_s
+        if transport is None:
+            from ais.client.transport_zenoh import ZenohTransport
+
+            endpoints = [connect] if isinstance(connect, str) else list(connect)
+            transport = ZenohTransport(endpoints, self.keys, label=client_label(), timeout_s=self.timeout_s,
+                                       spin_s=self.spin_s, on_bad=self._bad, config_file=config_file,
+                                       env_config=env_config)
+        self._transport: Transport = transport
+        self._where = transport.where
+        # Who this client is to the server: every command and step carries the id.
+        self.client_id = transport.client_id
         try:
-            # The file in use, for other sessions of this program (a recorder's) to use it too.
-            self.config_file: Path | None = config_file_in_use(config_file, use_env=env_config)
-            conf = session_config(mode="client", connect=self.endpoints, config_file=self.config_file, use_env=False)
-            self._session = open_session(conf)
-        except ConnectionError as exc:
-            raise ServerNotFound(f"no aisd server at {self._where}: {exc}") from None
-        # Who this client is to the server: every command and step carries the id, and the
-        # token (id and a label naming the program) says it is still there.
-        self.client_id = str(self._session.zid())
-        self._cid = self.client_id.encode()
-        try:
-            self._connect(deadline)
+            try:
+                self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
+            except ServerTimeout as exc:
+                raise ServerNotFound(f"no aisd server at {self._where}: {exc}") from None
+            if hasattr(transport, "express_commands"):
+                transport.express_commands = self._info.mode is not TimeMode.LOCKSTEP  # type: ignore[attr-defined]
         except BaseException:
             self.close()
             raise
 
-    # ---- connection ---------------------------------------------------------------------
+    @classmethod
+    def in_process(
+        cls,
+        world: str,
+        robots: Sequence[str] = ("pioneer",),
+        *,
+        seed: int = 0,
+        prefix: str = "ais",
+        timeout_s: float = 5.0,
+    ) -> "PlayerClient":
+        """A client on a lockstep server core of its own, in this process (no Zenoh, no
+        second process): ``world`` built with ``seed``, one robot per entry of ``robots``
+        (platform names or robot .toml files). Batch work's default; the results are those of
+        a lockstep aisd reached over Zenoh."""
+        from ais.client.inproc import InProcessTransport
 
-    def _connect(self, deadline: float) -> None:
-        s, k = self._session, self.keys
-        self._client_token = s.liveliness().declare_token(k.client_token(self.client_id, client_label()))
-        self._token_sub = s.liveliness().declare_subscriber(
-            k.server_token, zenoh.handlers.Callback(self._on_token, indirect=False), history=True
-        )
-        if not self._server_up.wait(max(0.0, deadline - time.monotonic())):
-            raise ServerNotFound(
-                f"no aisd server at {self._where}: the endpoint answers but no server announced"
-                f" '{k.server_token}' within {self.timeout_s:g} s (wrong --prefix, or access control"
-                " hides it from this user?)"
-            )
-        self._frame_sub = s.declare_subscriber(k.sim_frame, zenoh.handlers.RingChannel(_FRAME_RING))
-        self._watchdog = threading.Thread(target=self._watch, name="aisc-watchdog", daemon=True)
-        self._watchdog.start()
+        holder: list[PlayerClient] = []
+        transport = InProcessTransport.open(world, robots, seed=seed, prefix=prefix, label=client_label(),
+                                            on_bad=lambda exc: holder[0]._bad(exc))
         try:
-            self._info = self.request(k.sim_req("info"), InfoReq(), WorldInfo, timeout_s=deadline - time.monotonic())
-        except ServerTimeout as exc:
-            raise ServerNotFound(f"no aisd server at {self._where}: {exc}") from None
-        self._step_pub = self._publisher(k.sim_step, express=True)
+            client = cls(timeout_s=timeout_s, transport=transport)
+        except BaseException:
+            transport.close()
+            raise
+        holder.append(client)
+        return client
 
-    def _publisher(self, key: str, *, express: bool) -> zenoh.Publisher:
-        # One priority for commands and step requests, so the server gets them in send order.
-        pub = self._pubs.get(key)
-        if pub is None:
-            pub = self._session.declare_publisher(key, congestion_control=_BLOCK, express=express)
-            self._pubs[key] = pub
-        return pub
+    # ---- what the transport offers --------------------------------------------------------
 
-    def _on_token(self, sample: zenoh.Sample) -> None:
-        if sample.kind == zenoh.SampleKind.PUT:
-            self._server_up.set()
-        else:
-            self._lost = True
-            self._poke()
+    @property
+    def endpoints(self) -> list[str]:
+        """The endpoints a second session would connect to (empty for an in-process server)."""
+        return list(self._transport.endpoints)
 
-    def _poke(self) -> None:
-        """Wake a blocked read() with an empty, session-local sample in the frame ring."""
-        try:
-            self._session.put(self.keys.sim_frame, b"", allowed_destination=_LOCAL)
-        except Exception:
-            pass  # closing: nobody is waiting
+    @property
+    def config_file(self) -> Path | None:
+        """The Zenoh config file this client's session uses (None: none, or in process)."""
+        return self._transport.config_file
 
-    def _watch(self) -> None:
-        """Bound every blocking wait by timeout_s (checks a few times a second)."""
-        period = min(0.05, self.timeout_s / 10)
-        while not self._closed:
-            time.sleep(period)
-            wait = self._wait
-            if wait is not None and time.monotonic() - wait[1] > self.timeout_s and self._timed_out != wait[0]:
-                self._timed_out = wait[0]
-                self._poke()
+    @property
+    def in_process_server(self) -> bool:
+        """True if the server is a core in this process (no Zenoh session to attach to)."""
+        return self._transport.session is None
+
+    @property
+    def _session(self) -> Any:
+        """The Zenoh session (for ais.client.bus.Bus.attach); None in process."""
+        return self._transport.session
 
     # ---- receiving ----------------------------------------------------------------------
-
-    def _decode_frame(self, payload: bytes) -> tuple[Clock, Frame] | None:
-        """A frame and its clock, or None (counted) if either does not decode."""
-        try:
-            frame = decode(payload, Frame, key=self.keys.sim_frame)
-            return decode(frame.clock, Clock, key=f"{self.keys.sim_frame} (its clock)"), frame
-        except DecodeError as exc:
-            self._bad(exc)
-            return None
-
-    def _poll_frame(self, spin_s: float) -> tuple[Clock, Frame] | None:
-        """Poll for a valid frame for up to ``spin_s``, yielding the CPU between polls.
-
-        Why: a lockstep answer comes within a few hundred microseconds, and a thread that
-        blocks that long lets its vCPU idle, after which the client's code runs on cold
-        caches (docs/benchmarks.md, "Polling"). The yield keeps Zenoh's network threads, and
-        the server, running on this CPU.
-        """
-        try_recv, clock, yield_cpu = self._frame_sub.try_recv, time.perf_counter, os.sched_yield
-        until = clock() + spin_s
-        while clock() < until:
-            sample = try_recv()
-            if sample is None:
-                yield_cpu()
-                continue
-            payload = sample.payload.to_bytes()
-            if payload and (got := self._decode_frame(payload)) is not None:
-                return got
-            self._raise_if_broken()
-        return None
-
-    def _next_frame(self, what: str) -> tuple[Clock, Frame]:
-        """Block for the next valid frame; raise ServerTimeout/ServerLost/SchemaMismatch."""
-        recv = self._frame_sub.recv
-        self._waits += 1
-        me = self._waits
-        self._wait = (me, time.monotonic())
-        try:
-            while True:
-                self._raise_if_broken()
-                payload = recv().payload.to_bytes()
-                if not payload:  # the watchdog's or the token's poke
-                    self._raise_if_broken()
-                    if self._timed_out == me:
-                        raise ServerTimeout(
-                            f"aisd server at {self._where} stopped answering: no {what} within {self.timeout_s:g} s"
-                        )
-                    continue
-                got = self._decode_frame(payload)
-                if got is not None:
-                    return got
-        finally:
-            self._wait = None
 
     def _bad(self, exc: DecodeError) -> None:
         """Count a frame (or data in one) that did not decode; log the first of each kind.
@@ -278,25 +200,26 @@ class PlayerClient:
         if not seen:
             log.warning("ignoring %s (later ones of this kind are counted in bad_frames, not logged)", exc)
 
-    def _adopt(self, clock: Clock, frames: Sequence[Frame]) -> None:
-        """Make ``clock`` and the newest data of each wanted device in ``frames`` (oldest
-        first) the proxies' view; a device a frame does not carry keeps its last value."""
+    def _adopt(self, frames: Sequence[FrameData]) -> None:
+        """Make the newest frame's clock and the newest data of each wanted device in
+        ``frames`` (oldest first) the proxies' view; a device a frame does not carry keeps
+        its last value."""
         if len(frames) == 1:
             newest = frames[0].data  # lockstep, and real time at pace: nothing to merge
         else:
             newest = {}
             for frame in frames:
                 newest.update(frame.data)
-        view, wanted = self._view, self._wanted
+        view, wanted, decode_data = self._view, self._wanted, self._transport.decode_data
         for path, payload in newest.items():
             want = wanted.get(path)
             if want is not None:
                 key, msg_type, where = want
                 try:
-                    view[key] = decode(payload, msg_type, key=where)
+                    view[key] = decode_data(payload, msg_type, where)
                 except DecodeError as exc:
                     self._bad(exc)
-        self._clock = clock
+        self._clock = frames[-1].clock
 
     def subscribe(self, addr: DeviceAddr, msg_type: type[BaseModel]) -> str:
         """Keep the newest ``msg_type`` data of ``addr`` from each frame; returns its data key."""
@@ -314,41 +237,29 @@ class PlayerClient:
     def read(self) -> None:
         """Return when a fresh data set has arrived; then every proxy shows that step.
 
-        Lockstep: sends a StepReq (with the commands held since the last one) and waits for
-        the Frame that answers it. Real time: takes the frames that came since the last
+        Lockstep: sends a step request (with the commands held since the last one) and waits
+        for the frame that answers it. Real time: takes the frames that came since the last
         read(), waiting for the next one if none came. Raises ServerTimeout, ServerLost or
         SchemaMismatch.
         """
+        transport = self._transport
         if self._info.mode is TimeMode.LOCKSTEP:
             self._step_id += 1
-            sid = self._step_id
             pending, self._pending = self._pending, {}
-            self._step_pub.put(step_payload(sid, dict(pending.values())), attachment=self._cid)
-            what = f"frame for step request {sid}"
-            while True:
-                got = self._poll_frame(self.spin_s) if self.spin_s > 0 else None
-                clock, frame = got if got is not None else self._next_frame(what)
-                if clock.step_id == sid:
-                    break
+            got = transport.step(self._step_id, dict(pending.values()))
+            clock = got.clock
             if clock.refused:
                 raise self._held_error(clock, clock.refused)
-            self._adopt(clock, (frame,))
+            self._adopt((got,))
             if self._commanded:
                 self._check_control(clock)
             return
-        frames: list[Frame] = []
-        clock: Clock | None = None
-        while (sample := self._frame_sub.try_recv()) is not None:
-            payload = sample.payload.to_bytes()
-            if payload and (got := self._decode_frame(payload)) is not None:
-                clock = got[0]
-                frames.append(got[1])
-        if clock is None:
-            clock, frame = self._next_frame("frame")
-            frames.append(frame)
-        self._adopt(clock, frames)
+        frames = transport.frames()
+        if not frames:
+            frames = [transport.next_frame("frame")]
+        self._adopt(frames)
         if self._commanded:
-            self._check_control(clock)
+            self._check_control(frames[-1].clock)
         # A fresh data set means every proxy has data: a device that has not published yet
         # (a real driver's first sample may come late) is waited for, bounded by timeout_s.
         if len(self._view) < len(self._wanted):
@@ -362,8 +273,7 @@ class PlayerClient:
                 raise ServerTimeout(
                     f"aisd server at {self._where}: no valid data of {missing} within {self.timeout_s:g} s"
                 )
-            clock, frame = self._next_frame("first data of every subscribed device")
-            self._adopt(clock, (frame,))
+            self._adopt((self._transport.next_frame("first data of every subscribed device"),))
 
     def _check_control(self, clock: Clock) -> None:
         """Raise ControlHeld if another client holds a device this client commands."""
@@ -401,10 +311,6 @@ class PlayerClient:
         self._commanded.discard(str(addr))
         return state
 
-    def _raise_if_broken(self) -> None:
-        if self._lost:
-            raise ServerLost(f"aisd server at {self._where} went away (its liveliness token was dropped)")
-
     def _mismatch(self, version: int) -> SchemaMismatch:
         return SchemaMismatch(
             f"aisd server at {self._where} speaks wire schema version {version}, this client"
@@ -415,17 +321,17 @@ class PlayerClient:
 
     def reset(self, seed: int | None = None) -> None:
         """Rebuild the world (``seed`` None keeps the server's); proxies then show step 0."""
-        while self._frame_sub.try_recv() is not None:
-            pass  # older frames are of the old world
+        transport = self._transport
+        transport.drain()  # older frames are of the old world
         self.request(self.keys.sim_req("reset"), ResetReq(seed=seed), Ack)
         # The server publishes the seq-0 frame before its Ack: it is here already.
         while True:
-            clock, frame = self._next_frame("step-0 frame after reset")
-            if clock.seq == 0:
+            got = transport.next_frame("step-0 frame after reset")
+            if got.clock.seq == 0:
                 break
         self._view.clear()  # nothing of the old world survives a reset
         self._granted.clear()  # step numbers start again
-        self._adopt(clock, (frame,))
+        self._adopt((got,))
         self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
 
     def reset_task(self) -> WorldInfo:
@@ -438,10 +344,10 @@ class PlayerClient:
             self._clock = None  # the next read()'s frame is the first with the new task state
             return info
         while True:  # frames up to info.seq still carry the old task state
-            clock, frame = self._next_frame("frame after the task reset")
-            if clock.seq > info.seq:
+            got = self._transport.next_frame("frame after the task reset")
+            if got.clock.seq > info.seq:
                 break
-        self._adopt(clock, (frame,))
+        self._adopt((got,))
         return info
 
     # ---- requests and world state -----------------------------------------------------
@@ -453,13 +359,7 @@ class PlayerClient:
         """
         timeout = self.timeout_s if timeout_s is None else max(0.01, timeout_s)
         self._flush()  # commands sent before a request arrive before it
-        replies = self._session.get(key, payload=encode(msg), timeout=timeout)
-        for reply in replies:
-            if reply.ok is None:
-                raise RequestFailed(f"{key}: {reply.err.payload.to_string()}")
-            return self._reply(reply.ok.payload.to_bytes(), expect, key)
-        self._raise_if_broken()
-        raise ServerTimeout(f"no reply to '{key}' from aisd server at {self._where} within {timeout:g} s")
+        return self._reply(self._transport.request(key, encode(msg), timeout), expect, key)
 
     def _reply(self, payload: bytes, expect: type[M], key: str) -> M:
         try:
@@ -476,17 +376,8 @@ class PlayerClient:
         return msg
 
     def devices(self) -> list[DeviceAddr]:
-        """Every device the server announces (its liveliness tokens), sorted."""
-        found: set[DeviceAddr] = set()
-        for reply in self._session.liveliness().get(self.keys.device_tokens, timeout=self.timeout_s):
-            if reply.ok is None:
-                continue
-            try:
-                addr, _ = self.keys.parse_device_key(str(reply.ok.key_expr))
-            except ValueError:
-                continue  # a token we do not understand is not a device we can use
-            found.add(addr)
-        return sorted(found, key=lambda a: (a.robot, a.interface.value, a.index))
+        """Every device the server announces, sorted."""
+        return sorted(self._transport.devices(), key=lambda a: (a.robot, a.interface.value, a.index))
 
     def check_device(self, addr: DeviceAddr) -> None:
         """Raise UnknownDevice, listing what exists, unless the server offers ``addr``."""
@@ -543,17 +434,29 @@ class PlayerClient:
 
     # ---- commands -------------------------------------------------------------------------
 
-    def publisher(self, key: str) -> zenoh.Publisher:
-        """A publisher for commands on ``key`` (express in real time, batched in lockstep)."""
-        return self._publisher(key, express=not self.lockstep)
+    def publisher(self, key: str) -> Any:
+        """A raw Zenoh publisher on ``key`` of this client's session (express in real time,
+        batched in lockstep); RequestFailed for an in-process server, which has no session."""
+        return self._transport.publisher(key, express=not self.lockstep)  # type: ignore[attr-defined]
 
-    def send_command(self, key: str, payload: bytes) -> None:
-        """Send an encoded command on a device's cmd ``key``.
+    def prepare_command(self, key: str) -> None:
+        """Get ready to send commands on ``key`` (declares its publisher on a Zenoh session)."""
+        if not self.in_process_server:
+            self.publisher(key)
+
+    def command(self, key: str, msg: BaseModel) -> None:
+        """Send a command message on a device's cmd ``key``, as :meth:`send_command` sends a
+        payload; it is encoded only if it leaves this process (an in-process server takes the
+        validated message itself)."""
+        self.send_command(key, msg)
+
+    def send_command(self, key: str, payload: bytes | BaseModel) -> None:
+        """Send an encoded command (or a command message) on a device's cmd ``key``.
 
         Real time: now. Lockstep: held until the next read() or request, newest per key
-        (Player's replace rule); the world cannot move before the next StepReq anyway, so
-        read() sends the held commands inside that StepReq, and a request sends them on
-        their keys first. Raises ValueError if ``key`` is not a device's cmd key.
+        (Player's replace rule); the world cannot move before the next step request anyway,
+        so read() sends the held commands inside it, and a request sends them on their keys
+        first. Raises ValueError if ``key`` is not a device's cmd key.
         """
         path = self._cmd_path(key)
         if path not in self._commanded:
@@ -566,7 +469,7 @@ class PlayerClient:
         if self._info.mode is TimeMode.LOCKSTEP:
             self._pending[key] = (path, payload)
         else:
-            self.publisher(key).put(payload, attachment=self._cid)
+            self._transport.put_command(key, payload)
 
     def _cmd_path(self, key: str) -> str:
         path = self._cmd_paths.get(key)
@@ -581,31 +484,22 @@ class PlayerClient:
         if self._pending:
             pending, self._pending = self._pending, {}
             for key, (_, payload) in pending.items():
-                self.publisher(key).put(payload, attachment=self._cid)
+                self._transport.put_command(key, payload)
 
     # ---- closing ------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Send held commands, undeclare subscribers and publishers, close the session."""
+        """Send held commands, then close the transport (a Zenoh session, or the in-process
+        server with its drivers)."""
         if self._closed:
             return
         try:
             self._flush()
         except Exception:
-            pass  # the session may be gone already
+            pass  # the server may be gone already
         self._closed = True
-        for obj in [getattr(self, "_frame_sub", None), getattr(self, "_token_sub", None), *self._pubs.values(),
-                    getattr(self, "_client_token", None)]:
-            if obj is not None:
-                try:
-                    obj.undeclare()
-                except Exception:
-                    pass  # closing anyway
         self._wanted.clear()
-        self._pubs.clear()
-        if self._watchdog is not None:
-            self._watchdog.join(timeout=1.0)
-        self._session.close()
+        self._transport.close()
 
     def __enter__(self) -> "PlayerClient":
         return self

@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from ais.client.player import PlayerClient
-from ais.proto import Ack, DeviceAddr, Interface, Pose2d, encode
+from ais.proto import Ack, DeviceAddr, Interface, Pose2d
 from ais.proto.blobfinder import Blob, BlobfinderData
 from ais.proto.common import Stamp
 from ais.proto.ir import IrData
@@ -81,16 +81,16 @@ class Position2dProxy(_Proxy[Position2dData]):
     def __init__(self, client: PlayerClient, robot: str, index: int = 0) -> None:
         super().__init__(client, robot, index)
         self._cmd_key = client.keys.cmd(self.addr)
-        client.publisher(self._cmd_key)
+        client.prepare_command(self._cmd_key)
         self._state = MotorState.ON
 
     def set_speed(self, xspeed: float, yawspeed: float) -> None:
         """Command a forward speed [m/s] and a yaw rate [rad/s] (the driver clamps them)."""
-        self.client.send_command(self._cmd_key, encode(Position2dCmd(vx=xspeed, va=yawspeed, state=self._state)))
+        self.client.command(self._cmd_key, Position2dCmd(vx=xspeed, va=yawspeed, state=self._state))
 
     def set_velocity(self, vx: float, vy: float, va: float) -> None:
         """Command all three velocity components [m/s, m/s, rad/s] (vy: holonomic bases)."""
-        self.client.send_command(self._cmd_key, encode(Position2dCmd(vx=vx, vy=vy, va=va, state=self._state)))
+        self.client.command(self._cmd_key, Position2dCmd(vx=vx, vy=vy, va=va, state=self._state))
 
     def set_motor_enable(self, on: bool = True) -> None:
         """Turn the motors on or off; later set_speed commands carry this state."""

@@ -1,10 +1,11 @@
 """The architecture's import rules, checked on the source: a layering violation fails CI.
 
-client/ never imports server/ or drivers/; server/ never imports client/ and reaches drivers
-only through the driver interface (``ais.drivers.base``, entry points) and the robot
-descriptions, never the simulator; proto/ imports neither; drivers/ import proto only. The
-applications on the client library (every subfolder of client/) never import zenoh: they use
-the library.
+client/ never imports server/ or drivers/, except the in-process transport
+(``client/inproc.py``), which owns a server core and may import the server package (never
+drivers/); server/ never imports client/ and reaches drivers only through the driver interface
+(``ais.drivers.base``, entry points) and the robot descriptions, never the simulator; proto/
+imports neither; drivers/ import proto only. The applications on the client library (every
+subfolder of client/) never import zenoh: they use the library.
 """
 
 from __future__ import annotations
@@ -34,6 +35,14 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     return out
 
 
+# The one file of client/ that may reach the server package: the in-process transport.
+INPROC = Path("client") / "inproc.py"
+
+
+def _allowed(path: Path, name: str) -> bool:
+    return path.relative_to(ROOT) == INPROC and (name == "ais.server" or name.startswith("ais.server."))
+
+
 @pytest.mark.parametrize("folder", sorted(FORBIDDEN))
 def test_layer_imports_only_what_it_may(folder: str) -> None:
     bad = []
@@ -41,9 +50,22 @@ def test_layer_imports_only_what_it_may(folder: str) -> None:
         for line, name in _imports(path):
             if name.split(".")[0] in ("server", "client", "drivers", "proto"):
                 bad.append(f"{path.relative_to(ROOT)}:{line}: bare top-level import {name}")
-            if any(name == f or name.startswith(f + ".") for f in FORBIDDEN[folder]):
+            if any(name == f or name.startswith(f + ".") for f in FORBIDDEN[folder]) and not _allowed(path, name):
                 bad.append(f"{path.relative_to(ROOT)}:{line}: {folder}/ imports {name}")
     assert not bad, "\n".join(bad)
+
+
+def test_only_the_in_process_transport_reaches_the_server_and_it_does() -> None:
+    reaching = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "client").rglob("*.py")
+                      if any(n == "ais.server" or n.startswith("ais.server.") for _, n in _imports(p)))
+    assert reaching == [str(INPROC)], reaching
+
+
+def test_the_server_core_never_imports_zenoh() -> None:
+    names = {n for _, n in _imports(ROOT / "server" / "core.py")}
+    for dep in ("control.py", "watchdog.py", "clock.py", "host.py", "hosting.py"):
+        names |= {n for _, n in _imports(ROOT / "server" / dep)}
+    assert not any(n == "zenoh" or n.startswith("zenoh.") or n == "ais.server.node" for n in names), names
 
 
 # What server/ may import of drivers/: the plugin interface and the robot descriptions.

@@ -13,7 +13,6 @@ out first (the nearest candidate is written all the same), 2 for bad input.
 from __future__ import annotations
 
 import json
-import os
 import shlex
 import sys
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
 from ais.client.stopsignals import exit_code, stop_on_signals
 
 _USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
@@ -72,7 +72,9 @@ def calibrate_cmd(
     robot: Annotated[str, typer.Option("--robot", help="platform the trials run on")] = "pioneer",
     max_time: Annotated[Optional[float], typer.Option("--max-time", help="(s) trial limit (default: each world's)")]
     = None,
-    workers: Annotated[int, typer.Option("--workers", help="trial processes (default: CPU count)")] = 0,
+    workers: Annotated[int, typer.Option("--workers", help="trial processes (default: one per CPU, one more with"
+                                         " --transport zenoh)")] = 0,
+    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
     as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
 ) -> None:
     """Find params whose mean idiotypic difference rate e is in the target band, and write them."""
@@ -95,7 +97,11 @@ def calibrate_cmd(
         raise _fail(exc) from None
     if workers < 0:
         raise _fail(ValueError(f"--workers {workers}: must be >= 1 (or 0 for the default)"))
-    n_workers = workers or (os.cpu_count() or 1)
+    try:
+        check_transport(transport)
+    except ValueError as exc:
+        raise _fail(exc) from None
+    n_workers = workers or default_workers(transport)
 
     def say(k: int, c) -> None:
         vals = " ".join(f"{key.split('.')[-1]}={v:g}" for key, v in c.values.items())
@@ -104,7 +110,8 @@ def calibrate_cmd(
 
     try:
         with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C
-            result = calibrate(spec, base, seq, workers=n_workers, progress=None if as_json else say)
+            result = calibrate(spec, base, seq, workers=n_workers, progress=None if as_json else say,
+                               transport=transport)
     except KeyboardInterrupt as exc:
         typer.echo("aisc calibrate: interrupted; nothing written", err=True)
         raise typer.Exit(code=exit_code(exc)) from None

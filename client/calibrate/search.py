@@ -105,30 +105,44 @@ class CalibrationResult:
     history: list[Candidate] = field(default_factory=list)
 
 
-def _run_one(job: tuple[str, str, int, ControllerParams, object, float | None]) -> tuple[float, bool]:
-    """One idiotypic trial on an embedded lockstep server: (e, completed)."""
-    from ais.client.trial import TrialSpec, run_embedded_trial
+_WORKER: list = []  # this process's TrialWorker: one server per process, reused for every trial
 
-    world, robot, seed, params, genes, max_time = job
-    for attempt in range(3):
-        try:
-            spec = TrialSpec(robot=robot, controller="idiotypic", genes=genes, params=params, seed=seed,
-                             max_time_s=max_time)
-            r = run_embedded_trial(world, robot, spec)
-            return float(r.idiotypic_difference_rate), bool(r.completed)
-        except RuntimeError as exc:  # an aisd that did not start on a busy machine: the trial never ran
-            if "did not start" not in str(exc) or attempt == 2:
-                raise
-    raise AssertionError("unreachable")
+
+def _run_one(job: tuple[str, str, int, ControllerParams, object, float | None, str]) -> tuple[float, bool]:
+    """One idiotypic trial on this process's lockstep server, rebuilt with the trial's seed
+    (as a fresh server built with that seed would run it): (e, completed)."""
+    from ais.client.experiment.runner import TrialTask, TrialWorker
+    from ais.client.trial import TrialSpec
+
+    world, robot, seed, params, genes, max_time, transport = job
+    if not _WORKER or _WORKER[0].transport != transport:
+        while _WORKER:
+            _WORKER.pop().close()
+        _WORKER.append(TrialWorker(transport))
+    spec = TrialSpec(robot=robot, controller="idiotypic", genes=genes, params=params, seed=seed,
+                     max_time_s=max_time, reset=False)
+    rec, _ = _WORKER[0].run(TrialTask(experiment="calibrate", world=world, pair=0, world_seed=seed, spec=spec,
+                                      genes_digest=""))
+    if rec.status != "ok":
+        raise RuntimeError(f"calibration trial in {world} with seed {seed}: {rec.error}")
+    return float(rec.idiotypic_difference_rate), bool(rec.completed)
+
+
+def close_worker() -> None:
+    """Close this process's server (a pool's process ends with it anyway)."""
+    while _WORKER:
+        _WORKER.pop().close()
 
 
 class TrialPool:
-    """Runs calibration trials in spawned worker processes (each starts its own aisd)."""
+    """Runs calibration trials in spawned worker processes, each with one server it reuses
+    (in its own process with ``transport`` "inproc", an aisd child process with "zenoh")."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, transport: str = "inproc") -> None:
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = workers
+        self.transport = transport
         self._pool = mp.get_context("spawn").Pool(workers) if workers > 1 else None
 
     def map(self, jobs: list) -> list[tuple[float, bool]]:
@@ -138,7 +152,8 @@ class TrialPool:
         return self._pool.map(_run_one, jobs, chunksize=1)
 
     def close(self) -> None:
-        """Stop the workers."""
+        """Stop the workers (and this process's server, if trials ran here)."""
+        close_worker()
         if self._pool is not None:
             self._pool.close()
             self._pool.join()
@@ -148,6 +163,7 @@ class TrialPool:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        close_worker()
         if self._pool is not None:
             self._pool.terminate()
             self._pool.join()
@@ -156,7 +172,7 @@ class TrialPool:
 
 def measure(params: ControllerParams, spec: CalibrationSpec, genes: object, pool: TrialPool) -> tuple[float, list[float], int]:
     """Mean e, per-trial e and completions of the calibration trials with these params."""
-    jobs = [(w, spec.robot, s, params, genes, spec.max_time_s) for w, s in spec.trials()]
+    jobs = [(w, spec.robot, s, params, genes, spec.max_time_s, pool.transport) for w, s in spec.trials()]
     out = pool.map(jobs)
     es = [e for e, _ in out]
     return float(np.mean(es)), es, sum(int(c) for _, c in out)
@@ -265,10 +281,12 @@ def calibrate(
     *,
     workers: int = 2,
     progress: Callable[[int, Candidate], None] | None = None,
+    transport: str = "inproc",
 ) -> CalibrationResult:
-    """Search the knobs for a mean e in the band (see the module doc)."""
+    """Search the knobs for a mean e in the band (see the module doc); ``transport``: where the
+    trials' servers run (the results are the same)."""
     start = {k: _get(base, k) for k in spec.knobs}
-    with TrialPool(workers) as pool:
+    with TrialPool(workers, transport) as pool:
         best, history = search_knobs(
             lambda vals: measure(base.with_values(vals), spec, genes, pool), dict(spec.knobs), start,
             target_e=spec.target_e, band=spec.band, budget=spec.budget, seed=spec.seed, progress=progress)

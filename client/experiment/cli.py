@@ -16,7 +16,6 @@ same command resumes.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +24,7 @@ from typing import Annotated, Optional
 import typer
 from pydantic import ValidationError
 
+from ais.client.embedded import TRANSPORT_HELP
 from ais.client.experiment.plan import CONTROLLERS, ExperimentSettings, PlannedTrial
 from ais.client.stopsignals import exit_code, stop_on_signals
 from ais.client.experiment.store import TrialRecord
@@ -136,7 +136,10 @@ def experiment_cmd(
     max_time: Annotated[
         Optional[float], typer.Option("--max-time", help="(s) trial time limit (default: each world's, 900 s)")
     ] = None,
-    workers: Annotated[int, typer.Option("--workers", help="local worker processes (default: CPU count + 1)")] = 0,
+    workers: Annotated[
+        int, typer.Option("--workers", help="local worker processes (default: one per CPU in process, one more"
+                          " with --transport zenoh)")] = 0,
+    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
     scheduler: Annotated[
         Optional[str], typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786")
     ] = None,
@@ -145,6 +148,7 @@ def experiment_cmd(
 ) -> None:
     """Run the paper's trials (pairs of idiotypic and RL-only trials per world) into a database; resumable."""
     from ais.client.controller.params import load_params
+    from ais.client.embedded import check_transport, default_workers
     from ais.client.experiment.run import run_experiment
     from ais.client.trial import load_genes
 
@@ -157,6 +161,7 @@ def experiment_cmd(
             raise ValueError("--workers and --scheduler exclude each other: the cluster's workers run the trials")
         if scheduler is not None and not scheduler.strip():
             raise ValueError("--scheduler: empty address")
+        check_transport(transport)
         seq = load_genes(genes)
         settings = ExperimentSettings(
             worlds=tuple(world or ("W1", "W2", "W3", "W4")), runs=runs,
@@ -169,14 +174,12 @@ def experiment_cmd(
         raise _fail(cmd, _settings_error(exc)) from None
     except _USER_ERRORS as exc:
         raise _fail(cmd, exc) from None
-    # A worker's client and server wait on each other every step, so one worker more than
-    # cores fills those gaps (as for aisc evolve).
-    n_workers = workers or (os.cpu_count() or 1) + 1
+    n_workers = workers or default_workers(transport)
     bars = _Bars(enabled=not as_json)
     try:
         with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C (finished trials are stored)
             summary = run_experiment(db, settings, seq, new=new, workers=n_workers, scheduler=scheduler,
-                                     progress=bars, params=ctrl)
+                                     progress=bars, params=ctrl, transport=transport)
     except KeyboardInterrupt as exc:
         bars.close()
         typer.echo("aisc experiment: interrupted; finished trials are stored: rerun the same command to resume",

@@ -63,8 +63,10 @@ def run_experiment(
     scheduler: str | None = None,
     progress: Progress | None = None,
     params: ControllerParams | None = None,
+    transport: str = "inproc",
 ) -> RunSummary:
-    """Run every planned trial not yet stored as ok; returns the summary."""
+    """Run every planned trial not yet stored as ok; returns the summary. ``transport``: how
+    local workers reach their servers ("inproc" or "zenoh"; the results are the same)."""
     if genes.digest() != settings.genes_digest:
         raise ValueError("the genes do not match the settings' genes_digest")
     if (params.digest() if params is not None else "") != settings.params_digest:
@@ -88,7 +90,7 @@ def run_experiment(
             progress.start(plan, done)
         completed: Counter[str] = Counter()
         if tasks:
-            for rec, world_map in run_tasks(tasks, workers=workers, scheduler=scheduler):
+            for rec, world_map in run_tasks(tasks, workers=workers, scheduler=scheduler, transport=transport):
                 store.put(rec)
                 if world_map is not None:
                     store.put_map(name, rec.world, rec.world_seed, world_map)

@@ -1,8 +1,9 @@
 """Running an experiment's trials: on local worker processes or on a Dask cluster.
 
 A :class:`TrialTask` is everything one trial needs (picklable, no paths a remote worker would
-not have: the genes travel as values). A :class:`TrialWorker` keeps one lockstep aisd and one
-client and runs task after task on them, rebuilding the world for each with ``reset(world
+not have: the genes travel as values). A :class:`TrialWorker` keeps one lockstep server (a
+core in its own process by default, or an aisd child process) and one client and runs task
+after task on them, rebuilding the world for each with ``reset(world
 seed)``; a task of another world replaces the server (a server serves one world), which the
 plan's world-major order makes rare. A trial's result depends only on its task, so which
 worker ran it, what it ran before and whether the run was resumed do not change it.
@@ -109,30 +110,28 @@ Outcome = tuple[TrialRecord, "dict[str, Any] | None"]  # the record, and the sce
 
 
 class TrialWorker:
-    """One lockstep server (for one world at a time) and one client, reused across trials."""
+    """One lockstep server (for one world at a time) and one client, reused across trials.
 
-    def __init__(self) -> None:
-        self._server: Any = None
-        self._client: Any = None
+    ``transport``: "inproc" (the server core in this process) or "zenoh" (an aisd child
+    process); a trial's result is the same on either.
+    """
+
+    def __init__(self, transport: str = "inproc") -> None:
+        from ais.client.embedded import check_transport
+
+        self.transport = check_transport(transport)
+        self._embedded: Any = None
         self._world: tuple[str, str] | None = None  # (world, robot) the server runs
 
     def _ensure(self, task: TrialTask) -> Any:
         if self._world != (task.world, task.robot):
             self.close()
-            from ais.client.embedded import EmbeddedServer
-            from ais.client.player import PlayerClient
+            from ais.client.embedded import open_embedded
 
-            for attempt in range(_START_TRIES):
-                try:
-                    self._server = EmbeddedServer(task.world, [task.robot], lockstep=True, seed=task.world_seed)
-                    break
-                except RuntimeError as exc:  # an aisd that did not come up (a busy machine): try again
-                    if attempt == _START_TRIES - 1 or "unknown" in str(exc):
-                        raise
-            self._client = PlayerClient(self._server.endpoint, prefix=self._server.prefix,
-                                        timeout_s=task.server_timeout_s)
+            self._embedded = open_embedded(task.world, [task.robot], seed=task.world_seed, transport=self.transport,
+                                           timeout_s=task.server_timeout_s, start_tries=_START_TRIES)
             self._world = (task.world, task.robot)
-        return self._client
+        return self._embedded.client
 
     def run(self, task: TrialTask) -> Outcome:
         """Run one task; a trial that raises comes back as an error record (and a fresh server next)."""
@@ -160,15 +159,10 @@ class TrialWorker:
         return rec, world_map
 
     def close(self) -> None:
-        """Close the client, then stop the server."""
-        client, server = self._client, self._server
-        self._client = self._server = self._world = None
-        try:
-            if client is not None:
-                client.close()
-        finally:
-            if server is not None:
-                server.stop()
+        """Close the client, then the server."""
+        embedded, self._embedded, self._world = self._embedded, None, None
+        if embedded is not None:
+            embedded.close()
 
 
 def _world_map(client: Any) -> dict[str, Any] | None:
@@ -195,13 +189,13 @@ def _orphan_watch(parent: Any) -> None:
     os._exit(0)
 
 
-def _worker_main(jobs: "mp.Queue", results: "mp.Queue") -> None:
+def _worker_main(jobs: "mp.Queue", results: "mp.Queue", transport: str = "inproc") -> None:
     """Worker process: run tasks until the None sentinel or until the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     parent = mp.parent_process()
     if parent is not None:
         threading.Thread(target=_orphan_watch, args=(parent,), name="orphan-watch", daemon=True).start()
-    worker = TrialWorker()
+    worker = TrialWorker(transport)
     try:
         while True:
             try:
@@ -221,12 +215,12 @@ def _worker_main(jobs: "mp.Queue", results: "mp.Queue") -> None:
         worker.close()
 
 
-def run_local(tasks: Sequence[TrialTask], workers: int) -> Iterator[Outcome]:
+def run_local(tasks: Sequence[TrialTask], workers: int, transport: str = "inproc") -> Iterator[Outcome]:
     """Run the tasks on ``workers`` local workers; yields each outcome as it finishes."""
     if workers < 1:
         raise ValueError(f"--workers {workers}: must be >= 1")
     if workers == 1 or len(tasks) <= 1:
-        worker = TrialWorker()
+        worker = TrialWorker(transport)
         try:
             for t in tasks:
                 yield worker.run(t)
@@ -235,7 +229,7 @@ def run_local(tasks: Sequence[TrialTask], workers: int) -> Iterator[Outcome]:
         return
     ctx = mp.get_context("spawn")
     jobs, results = ctx.Queue(), ctx.Queue()
-    procs = [ctx.Process(target=_worker_main, args=(jobs, results), daemon=True)
+    procs = [ctx.Process(target=_worker_main, args=(jobs, results, transport), daemon=True)
              for _ in range(min(workers, len(tasks)))]
     for p in procs:
         p.start()
@@ -301,9 +295,11 @@ def run_on_cluster(tasks: Sequence[TrialTask], scheduler: str, *, connect_timeou
     yield from cluster.run(tasks, scheduler, connect_timeout_s=connect_timeout_s)
 
 
-def run_tasks(tasks: Sequence[TrialTask], *, workers: int = 1, scheduler: str | None = None) -> Iterator[Outcome]:
-    """Local workers, or the Dask cluster at ``scheduler`` if given."""
+def run_tasks(tasks: Sequence[TrialTask], *, workers: int = 1, scheduler: str | None = None,
+              transport: str = "inproc") -> Iterator[Outcome]:
+    """Local workers, or the Dask cluster at ``scheduler`` if given (each Dask worker thread
+    runs its trials in process)."""
     if scheduler:
         return run_on_cluster(tasks, scheduler)
-    return run_local(tasks, workers)
+    return run_local(tasks, workers, transport)
 

@@ -15,7 +15,6 @@ wall_seconds, out, ...). Bad input prints one line naming it and exits with code
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -23,6 +22,7 @@ from typing import Annotated, Optional
 import typer
 from pydantic import ValidationError
 
+from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
 from ais.client.ga.evolve import EvolveConfig, Progress, canonical_command, checkpoint_path_for, evolve
 from ais.client.ga.jobs import EvalSettings
 from ais.client.stopsignals import exit_code, stop_on_signals
@@ -54,10 +54,8 @@ def _option_error(exc: ValidationError) -> ValueError:
     return ValueError(f"{_OPTIONS.get(field, field)} {err.get('input')!r}: {what[:1].lower()}{what[1:]}")
 
 
-def _default_workers() -> int:
-    # A worker's client and server wait on each other every step, so one worker more than
-    # cores fills those gaps (bench/bench_evolve.py measured 2 -> 3 workers on 2 cores: +8 %).
-    return (os.cpu_count() or 1) + 1
+def _default_workers(transport: str = "inproc") -> int:
+    return default_workers(transport)
 
 
 class _Bars:
@@ -117,8 +115,10 @@ def evolve_cmd(
     seed: Annotated[int, typer.Option("--seed", help="seed of the whole evolution")] = 0,
     workers: Annotated[
         Optional[int],
-        typer.Option("--workers", help=f"evaluation processes [default: CPU count + 1, here {_default_workers()}]"),
+        typer.Option("--workers", help="evaluation processes [default: one per CPU, here"
+                     f" {_default_workers()}; one more with --transport zenoh]"),
     ] = None,
+    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
     time_limit: Annotated[
         Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [300]")
     ] = None,
@@ -152,14 +152,15 @@ def evolve_cmd(
             eval=EvalSettings(robot=robot, world=world, time_limit_s=pick(time_limit, ga.time_limit_s),
                               replace_below=ga.replace_below, controller=ctrl),
         )
+        check_transport(transport)
     except ValidationError as exc:
         raise _fail(_option_error(exc)) from None
     except ValueError as exc:
         raise _fail(exc) from None
     generations, populations, size = cfg.generations, cfg.populations, cfg.size
     if workers is not None and workers < 1:
-        raise _fail(ValueError(f"--workers {workers}: must be >= 1 (leave it out for CPU count + 1)"))
-    n_workers = workers if workers is not None else _default_workers()
+        raise _fail(ValueError(f"--workers {workers}: must be >= 1 (leave it out for the default)"))
+    n_workers = workers if workers is not None else _default_workers(transport)
     for opt, path in (("--out", out), ("--checkpoint", checkpoint)):
         if path is not None and (path.is_dir() or not path.parent.is_dir()):
             why = "is a directory" if path.is_dir() else f"no directory {path.parent} to write it in"
@@ -173,7 +174,7 @@ def evolve_cmd(
     try:
         with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C (the checkpoint is kept)
             summary = evolve(cfg, out, workers=n_workers, checkpoint=checkpoint, resume=resume,
-                             progress=bars, header=header)
+                             progress=bars, header=header, transport=transport)
     except KeyboardInterrupt as exc:
         bars.close()
         typer.echo("aisc evolve: interrupted" + (resume_hint if ckpt.exists() else ""), err=True)

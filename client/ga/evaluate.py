@@ -79,23 +79,19 @@ class EvolvingMain(MainModule):
 
 
 class Evaluator:
-    """One lockstep aisd child process and one client, reused for every evaluation."""
+    """One lockstep server and one client, reused for every evaluation: a server core in this
+    process (``transport`` "inproc") or an aisd child process ("zenoh")."""
 
     def __init__(self, settings: EvalSettings, *, initial_score: float = 50.0,
-                 attr_limits: AttributeLimits = DEFAULT_LIMITS) -> None:
-        from ais.client.embedded import EmbeddedServer
-        from ais.client.player import PlayerClient
+                 attr_limits: AttributeLimits = DEFAULT_LIMITS, transport: str = "inproc") -> None:
+        from ais.client.embedded import open_embedded
 
         self.settings = settings
         self.initial_score = initial_score
         self.attr_limits = attr_limits
-        self._server = EmbeddedServer(settings.world, [settings.robot], lockstep=True, seed=0)
-        try:
-            self._client = PlayerClient(self._server.endpoint, prefix=self._server.prefix,
-                                        timeout_s=settings.server_timeout_s, env_config=False)
-        except BaseException:
-            self._server.stop()
-            raise
+        self._embedded = open_embedded(settings.world, [settings.robot], seed=0, transport=transport,
+                                       timeout_s=settings.server_timeout_s)
+        self._client = self._embedded.client
 
     def evaluate(self, job: EvalJob) -> EvalResult:
         """Run the job's robot once in the world reset with the job's world seed."""
@@ -143,8 +139,5 @@ class Evaluator:
         )
 
     def close(self) -> None:
-        """Close the client, then stop the server."""
-        try:
-            self._client.close()
-        finally:
-            self._server.stop()
+        """Close the client, then the server."""
+        self._embedded.close()

@@ -250,13 +250,15 @@ def evolve(
     progress: Callable[[Progress], None] | None = None,
     header: str = "",
     stop_after: int | None = None,
+    transport: str = "inproc",
 ) -> EvolveSummary:
     """Run (or continue) an evolution and write the genetic sequence file to ``out``.
 
     ``stop_after`` ends this invocation after that many generations (the checkpoint is kept), to
     split a run over several invocations; the output is written only once every population has
-    converged. Raises ValueError for a bad config or checkpoint, RuntimeError if an evaluation
-    fails.
+    converged. ``transport``: where the evaluations' servers run ("inproc": in each worker's
+    own process; "zenoh": an aisd child process per worker); the genes are the same. Raises
+    ValueError for a bad config or checkpoint, RuntimeError if an evaluation fails.
     """
     from ais.client.ga.workers import EvalPool
 
@@ -289,7 +291,8 @@ def evolve(
     for p in range(config.populations):
         emit(p, 0)
     if not ev.done:
-        with EvalPool(config.eval, workers, initial_score=config.initial_score, attr_limits=config.limits) as pool:
+        with EvalPool(config.eval, workers, initial_score=config.initial_score, attr_limits=config.limits,
+                      transport=transport) as pool:
             while not ev.done and (stop_after is None or ran < stop_after):
                 g0 = time.perf_counter()
                 jobs = ev.jobs()

@@ -28,6 +28,9 @@ def trial_hooks(client: Any, robot: str, *, record: Path | None = None, bar: boo
     """
     info = client.world_info()
     name = pick_robot(info, robot).name
+    if record is not None and client.in_process_server:
+        raise ValueError(f"--record {record}: a recording attaches to a server over Zenoh, and this one runs in"
+                         " process: use --transport zenoh")
     with ExitStack() as stack:
         recorder = None
         if record is not None:
@@ -36,8 +39,10 @@ def trial_hooks(client: Any, robot: str, *, record: Path | None = None, bar: boo
             recorder = Recorder(bus, record, source=", ".join(client.endpoints))
             stack.callback(recorder.stop)
             recorder.snapshot_done.wait(client.timeout_s)
-        publisher = StatePublisher(client, name)
-        stack.callback(publisher.close)
+        # In process nobody else could read the state: it is published only over Zenoh.
+        publisher = None if client.in_process_server else StatePublisher(client, name)
+        if publisher is not None:
+            stack.callback(publisher.close)
         if not bar:
             yield publisher
         else:
@@ -45,7 +50,8 @@ def trial_hooks(client: Any, robot: str, *, record: Path | None = None, bar: boo
             progress = stack.enter_context(Bar(f"{name} in {info.world}", limit))
 
             def on_step(t: float, perception: Any, main: Any, task: Any) -> None:
-                publisher(t, perception, main, task)
+                if publisher is not None:
+                    publisher(t, perception, main, task)
                 progress.update(t, f"t={t:.0f} s")  # sets numbers; rich redraws on its own thread
 
             yield on_step

@@ -4,7 +4,8 @@ time runs out.
 Works against a lockstep server (each ``client.read()`` advances the world one period, so a
 900 s trial takes as long as the CPU needs; by default the world is reset with the spec's
 seed first, so the same seed gives the same trial) and against a real-time one (simulated or
-hardware; no reset). ``run_embedded_trial`` starts its own lockstep server for the trial.
+hardware; no reset). ``run_embedded_trial`` runs the trial on a lockstep server of its own
+(in this process by default, or an aisd child process).
 """
 
 from __future__ import annotations
@@ -169,31 +170,34 @@ def run_embedded_trial(
     timeout_s: float = 30.0,
     cpu: int | None = None,
     attach: Callable[[Any], AbstractContextManager[Any]] | None = None,
+    transport: str = "inproc",
 ) -> TrialResult:
-    """Start a lockstep aisd for ``world`` with one ``platform`` robot, run ``spec``, stop it.
+    """Run ``spec`` on a lockstep server of its own for ``world`` with one ``platform`` robot.
 
-    The server is built with the spec's seed, so the trial needs no reset. ``cpu``: the
-    server's engine thread runs alone on that CPU and this process's threads stay off it
-    for the trial (Linux; see ``ais.proto.cpus``). ``attach(client)``: a context manager
-    entered around the trial (a recorder, a state publisher) whose value is the trial's
-    ``on_step`` hook (or None).
+    The server is built with the spec's seed, so the trial needs no reset. ``transport``:
+    "inproc" (a server core in this process) or "zenoh" (an aisd child process, which a
+    recorder or a live view can attach to); the result is the same. ``cpu`` (zenoh only): the
+    server's engine thread runs alone on that CPU and this process's threads stay off it for
+    the trial (Linux; see ``ais.proto.cpus``). ``attach(client)``: a context manager entered
+    around the trial (a recorder, a state publisher) whose value is the trial's ``on_step``
+    hook (or None).
     """
     from dataclasses import replace
 
-    from ais.client.embedded import EmbeddedServer
-    from ais.client.player import PlayerClient
+    from ais.client.embedded import check_transport, open_embedded
     from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, restore_threads
 
     spec = replace(spec, genes=load_genes(spec.genes), reset=False)  # a bad gene file fails before a server
+    check_transport(transport)
     cpus = available_cpus() if cpu is not None else set()  # all of them, before any pinning
     if cpu is not None:
         check_cpu(cpu)
-    with EmbeddedServer(world, [platform], lockstep=True, seed=spec.seed, cpu=cpu) as server:
+    with open_embedded(world, [platform], seed=spec.seed, transport=transport, timeout_s=timeout_s, cpu=cpu) as emb:
         if cpu is not None:
-            keep_threads_off(cpu, cpus)  # before the session opens: its threads inherit this
+            keep_threads_off(cpu, cpus)  # the session's threads are started: move them and this one off
         try:
-            with PlayerClient(server.endpoint, prefix=server.prefix, timeout_s=timeout_s, env_config=False) as client, \
-                    (attach(client) if attach is not None else nullcontext()) as on_step:
+            client = emb.client
+            with (attach(client) if attach is not None else nullcontext()) as on_step:
                 # The server has this one robot, named by its file's platform when ``platform`` is a file.
                 spec = replace(spec, robot=client.world_info().robots[0].name)
                 result = run_trial(client, spec, progress=progress, on_step=on_step)

@@ -149,17 +149,25 @@ def test_rerun_runs_nothing_and_other_settings_are_refused(reference: tuple[Path
     assert _results(db) == reference[1]
 
 
-def test_a_trial_that_raises_is_an_error_record() -> None:
+@pytest.mark.parametrize("transport", ["inproc", "zenoh"])
+def test_a_trial_that_raises_is_an_error_record(transport: str) -> None:
     task = TrialTask(experiment="x", world="NO_SUCH_WORLD", pair=0, world_seed=1,
                      spec=TrialSpec(robot="pioneer", controller="rl", genes=load_genes(None), seed=2, reset=False),
                      genes_digest="g")
-    worker = TrialWorker()
+    worker = TrialWorker(transport)
     try:
         rec, world_map = worker.run(task)
     finally:
         worker.close()
     assert rec.status == "error" and world_map is None
-    assert "RuntimeError" in rec.error and "unknown world" in rec.error and rec.key == ("NO_SUCH_WORLD", "rl", 0)
+    assert "unknown world 'NO_SUCH_WORLD'" in rec.error and rec.key == ("NO_SUCH_WORLD", "rl", 0)
+
+
+def test_the_zenoh_transport_stores_the_same_results(reference: tuple[Path, dict], tmp_path: Path) -> None:
+    db = tmp_path / "zenoh.sqlite"  # the reference ran in process (the default)
+    p = _aisc("experiment", *SMALL, "--db", str(db), "--workers", "2", "--transport", "zenoh", "--json")
+    assert p.returncode == 0, p.stderr
+    assert _results(db) == reference[1]
 
 
 def _children(pid: int) -> list[int]:

@@ -45,4 +45,6 @@ def test_an_output_in_a_missing_directory_fails_before_any_evaluation(tmp_path):
 def test_the_workers_help_says_its_real_default():
     result = CliRunner().invoke(app, ["evolve", "--help"])
     text = " ".join(result.output.split())
-    assert "evaluation processes [default: CPU count + 1, here" in text
+    import os
+
+    assert f"evaluation processes [default: one per CPU, here {len(os.sched_getaffinity(0))};" in text

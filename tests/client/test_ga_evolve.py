@@ -51,6 +51,13 @@ def test_same_seed_gives_the_same_file_whatever_the_worker_count(uninterrupted, 
     assert again.read_bytes() == out.read_bytes()
 
 
+def test_the_zenoh_transport_evolves_the_same_file_as_in_process(uninterrupted, tmp_path):
+    out, _ = uninterrupted  # evolved in process (the default)
+    over_zenoh = tmp_path / "zenoh.txt"
+    evolve(CFG, over_zenoh, workers=2, header="test run", transport="zenoh")
+    assert over_zenoh.read_bytes() == out.read_bytes()
+
+
 def test_resume_equals_uninterrupted(uninterrupted, tmp_path):
     out, summary = uninterrupted
     part = tmp_path / "part.txt"

@@ -1,0 +1,175 @@
+"""The in-process transport: a server core in this process, called directly.
+
+Batch work (an experiment's trials, the GA's evaluations, a calibration) spends most of a
+lockstep step's time on the link, not on the robot: two processes, a Zenoh round trip and
+two serialisations per step. Here the client owns a :class:`~ais.server.core.DeviceServer`
+(the same policy aisd runs behind Zenoh) and a step is a function call. Commands still go in
+as wire payloads and are validated by the core exactly as aisd validates them (they come from
+the user's code); the data comes back as the drivers' own bodies, validated into messages
+without a msgpack round trip (it never left the process). Results are those of the Zenoh
+path, field for field (tests/net/test_inproc_transport.py).
+
+This module is the one place in client/ that imports the server package (tests/test_layering.py).
+Only lockstep is offered: in process nothing else could pace a real-time world.
+"""
+
+from __future__ import annotations
+
+import secrets
+from collections import deque
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ValidationError
+
+from ais.client.errors import ClientError, RequestFailed, ServerLost, ServerTimeout
+from ais.client.transport import FrameData, OnBad
+from ais.proto import DecodeError, DeviceAddr
+from ais.proto.codec import from_body, message_name
+from ais.proto.sim import Clock
+from ais.server.core import DeviceServer, StepOut
+from ais.server.hosting import open_host
+from ais.server.watchdog import DEFAULT_TIMEOUT_S
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class InProcessFault(ClientError, RuntimeError):
+    """The in-process server raised (a driver's exception): the run on it is over."""
+
+
+class InProcessTransport:
+    """A lockstep :class:`DeviceServer` owned by this client; see the module docstring.
+
+    ``core`` is closed with the transport. ``label`` names the client to the core's control
+    table, as a Zenoh client's token does.
+    """
+
+    endpoints: list[str] = []
+    config_file = None
+    session = None
+
+    def __init__(self, core: DeviceServer, *, label: str, on_bad: OnBad, where: str = "in-process") -> None:
+        if not core.lockstep:
+            raise ValueError("the in-process transport runs lockstep servers only (nothing else paces real time)")
+        self.core = core
+        self.keys = core.keys
+        self.where = where
+        self.client_id = secrets.token_hex(16)  # as random as a Zenoh session id
+        self._cid = self.client_id.encode()
+        self._on_bad = on_bad
+        self._published: deque[FrameData] = deque()  # frames a request made (a reset's step 0)
+        self._paths: dict[DeviceAddr, str] = {a: str(a) for a in core.devices}
+        self._fault: str | None = None
+        self._closed = False
+        core.start()  # as aisd does at open: nobody sees it, but it draws the sensors' noise
+        core.client_up(self._cid, label)
+
+    @classmethod
+    def open(cls, world: str, robots: Sequence[str] = ("pioneer",), *, seed: int = 0, prefix: str = "ais",
+             label: str, on_bad: OnBad, cmd_timeout_s: float = DEFAULT_TIMEOUT_S) -> "InProcessTransport":
+        """Open the drivers for ``robots`` in ``world`` (built with ``seed``) behind a lockstep core."""
+        host = open_host(list(robots), world=world, seed=seed)
+        try:
+            core = DeviceServer(host, lockstep=True, prefix=prefix, cmd_timeout_s=cmd_timeout_s)
+        except BaseException:
+            host.close()
+            raise
+        try:
+            return cls(core, label=label, on_bad=on_bad, where=f"in-process server of {world}")
+        except BaseException:
+            core.close()
+            raise
+
+    # ---- frames -------------------------------------------------------------------------
+
+    def _frame(self, out: StepOut) -> FrameData:
+        paths = self._paths
+        return FrameData(from_body(Clock, out.clock_body()),
+                         {paths[addr]: body for addr, body in out.bodies.items()})
+
+    def _call(self, what: str, fn: Any, *args: Any) -> Any:
+        self.raise_if_broken()
+        try:
+            return fn(*args)
+        except Exception as exc:
+            self._fault = f"{type(exc).__name__}: {exc}"
+            raise InProcessFault(f"{self.where} failed in {what}: {self._fault}") from exc
+
+    def step(self, step_id: int, commands: dict[str, bytes | BaseModel]) -> FrameData:
+        """Apply ``commands`` and advance one period; the frame of that step."""
+        out = self._call("a step", self.core.step_commands, step_id, commands, self._cid)
+        return self._frame(out)
+
+    def frames(self) -> list[FrameData]:
+        """The frames a request published (a reset's step 0), oldest first."""
+        out = list(self._published)
+        self._published.clear()
+        return out
+
+    def next_frame(self, what: str) -> FrameData:
+        """The next frame a request published; nothing else makes one in process."""
+        self.raise_if_broken()
+        if not self._published:
+            raise ServerTimeout(f"{self.where}: no {what} (only a step or a reset makes a frame in process)")
+        return self._published.popleft()
+
+    def drain(self) -> None:
+        """Forget the frames not yet taken."""
+        self._published.clear()
+
+    def decode_data(self, data: tuple[type[BaseModel], dict], msg_type: type[M], where: str) -> M:
+        """A driver's body as ``msg_type``, validated as a payload would be."""
+        cls, body = data
+        if cls is not msg_type:
+            raise DecodeError(where, f"expected message type '{message_name(msg_type)}', got '{message_name(cls)}'",
+                              kind="message type")
+        try:
+            return from_body(msg_type, body)  # type: ignore[return-value]
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            loc = ".".join(str(p) for p in first["loc"]) or "(body)"
+            raise DecodeError(where, f"field '{loc}': {first['msg']}", kind=f"field '{loc}'") from None
+
+    # ---- commands and requests ----------------------------------------------------------
+
+    def put_command(self, key: str, payload: bytes | BaseModel) -> None:
+        """A command on a cmd key, applied now (a key no device owns is ignored, as aisd does)."""
+        target = self.core.cmd_keys.get(key)
+        if target is not None:
+            self._call(f"a command on '{key}'", self.core.command, target, payload, self._cid)
+
+    def request(self, key: str, payload: bytes, timeout_s: float) -> bytes:
+        """The core's reply; a request no handler serves fails as a get nobody answers would."""
+        if key not in self.core.requests:
+            raise ServerTimeout(f"no reply to '{key}' from {self.where}: no such request")
+        reply, publish = self._call(f"request '{key}'", self.core.request, key, payload)
+        if publish is not None:
+            self._published.append(self._frame(publish))
+        return reply
+
+    def devices(self) -> list[DeviceAddr]:
+        """The core's devices."""
+        return list(self.core.devices)
+
+    def raise_if_broken(self) -> None:
+        """ServerLost once the core has failed or the transport is closed."""
+        if self._fault is not None:
+            raise ServerLost(f"{self.where} failed earlier ({self._fault}); open a new one")
+        if self._closed:
+            raise ServerLost(f"{self.where} is closed")
+
+    def publisher(self, key: str, *, express: bool = True) -> Any:
+        """Raw publishing needs a Zenoh session, which an in-process run has not."""
+        raise RequestFailed(f"{self.where}: no Zenoh session to publish raw payloads on '{key}'"
+                            " (use the zenoh transport)")
+
+    # ---- closing ------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Close the core: it stops every base, then closes its drivers (nobody else is here
+        to be told that this client left)."""
+        if self._closed:
+            return
+        self._closed = True
+        self.core.close()

@@ -1,0 +1,445 @@
+"""The server core: aisd's policy, with no network in it.
+
+:class:`DeviceServer` owns the :class:`~ais.server.host.DeviceHost` (the drivers), the control
+table, the command watchdog, the real-time schedule and the counters, and offers plain
+methods for everything a front-end receives: a command from a client, a lockstep step
+request (returning the step to publish), a request (returning its reply), a client arriving
+and leaving, a real-time tick. It never imports zenoh: ``node.py`` is the Zenoh front-end
+that declares the keys, hands what arrives to the core and puts what it returns, and a
+client library can drive the same core inside its own process (``ais.client.inproc``).
+
+Every method runs on one thread, the front-end's owner thread; nothing here locks.
+Payloads in are wire bytes and are validated here exactly as they arrive over Zenoh, so a
+bad command or request gets the same error on every front-end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pydantic import BaseModel
+
+from ais.drivers.base import Request
+from ais.proto import Ack, DecodeError, DeviceAddr, Interface, KeyLayout, decode, encode
+from ais.proto.codec import Body, message_name, pack
+from ais.proto.control import ControlReq, ControlState
+from ais.proto.position2d import MotorState
+from ais.proto.sim import (
+    InfoReq,
+    MapReq,
+    ResetReq,
+    ResetTaskReq,
+    ServerStats,
+    StatsReq,
+    StepReq,
+    TimeMode,
+    WorldInfo,
+    WorldMap,
+    clock_payload,
+    frame_payload,
+)
+from ais.server.clock import RateLimitedLog, Schedule
+from ais.server.control import ControlTable
+from ais.server.host import STOP, DeviceHost
+from ais.server.watchdog import DEFAULT_TIMEOUT_S, CommandWatchdog
+
+log = logging.getLogger("ais.server")
+
+Handler = Callable[[bytes, str], BaseModel]
+"""(request payload, full key) -> the reply message."""
+
+
+@dataclass
+class NodeStats:
+    """Counters a test or an operator can read (``sim/req/stats`` sends them)."""
+
+    steps: int = 0  # world steps taken since start (across resets)
+    commands: int = 0  # velocity commands applied
+    queries: int = 0  # requests answered
+    decode_errors: int = 0  # payloads that failed ais.proto.decode
+    bad_commands: int = 0  # decoded commands the engine refused (non-finite values, ...)
+    ignored_steps: int = 0  # StepReq received in real-time mode
+    step_busy_s: float = 0.0  # [s] wall time spent stepping and publishing (engine + encode + put)
+    step_engine_s: float = 0.0  # [s] of which in the engine (physics, sensors, task)
+
+    @property
+    def mean_step_s(self) -> float:
+        """[s] mean wall time of one step and its publishing."""
+        return self.step_busy_s / self.steps if self.steps else 0.0
+
+    @property
+    def mean_engine_s(self) -> float:
+        """[s] mean wall time of one step in the engine alone (no encoding, no puts)."""
+        return self.step_engine_s / self.steps if self.steps else 0.0
+
+
+@dataclass(slots=True)
+class StepOut:
+    """One step as the core hands it to a front-end: every device's data body, the task
+    state and the clock's fields. A front-end packs what it sends (:meth:`payloads`); an
+    in-process client reads the bodies as they are."""
+
+    time_s: float
+    seq: int
+    step_id: int
+    bodies: dict[DeviceAddr, tuple[type[BaseModel], Body]]
+    tasks: dict[str, Body]
+    control: dict[str, str]
+    refused: str = ""  # non-empty: the step request was refused (why); nothing moved
+    advanced: bool = False  # the world stepped (not a sample at open or after a reset)
+
+    def clock_body(self) -> Body:
+        """The Clock body of this step (a copy of the control map: the table changes later)."""
+        return {"time_s": self.time_s, "seq": self.seq, "step_id": self.step_id, "tasks": self.tasks,
+                "control": dict(self.control), "refused": self.refused}
+
+    def clock(self) -> bytes:
+        """The Clock payload of this step."""
+        return clock_payload(self.time_s, self.seq, self.step_id, self.tasks, self.control, self.refused)
+
+    def payloads(self) -> tuple[dict[DeviceAddr, bytes], bytes, bytes]:
+        """(data payload per device, clock payload, frame payload): what a Zenoh front-end puts."""
+        data = {addr: pack(cls, body) for addr, (cls, body) in self.bodies.items()}
+        clock = self.clock()
+        return data, clock, frame_payload(clock, {str(a): p for a, p in data.items()})
+
+
+@dataclass(frozen=True, slots=True)
+class CmdTarget:
+    """A device that takes commands: its address, command type and cmd key (for messages)."""
+
+    addr: DeviceAddr
+    type: type[BaseModel]
+    key: str
+
+
+class DeviceServer:
+    """aisd's policy on a :class:`DeviceHost`: commands, steps, requests, clients, time.
+
+    ``lockstep`` (only with a driver that owns a world) advances one period per step request;
+    real time steps on :attr:`schedule` (``period_s / speed`` of wall time), which the
+    front-end's ticker follows, calling :meth:`tick`. The core closes the host (and so its
+    drivers) when it closes.
+    """
+
+    def __init__(
+        self,
+        host: DeviceHost,
+        *,
+        lockstep: bool = False,
+        speed: float = 1.0,
+        prefix: str = "ais",
+        cmd_timeout_s: float = DEFAULT_TIMEOUT_S,
+    ) -> None:
+        if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed {speed!r}: the real-time multiple must be a number > 0")
+        if lockstep and host.world is None:
+            raise ValueError("--lockstep needs a driver that owns a world (e.g. sim); real robots run in real time")
+        self.host = host
+        self.keys = KeyLayout(prefix)
+        self.lockstep = bool(lockstep)
+        self.speed = float(speed)
+        self.stats = NodeStats()
+        self.badlog = RateLimitedLog(log)
+        self.control = ControlTable()
+        # Lockstep counts simulated time, so a slow machine never trips it mid-trial.
+        clock = (lambda: self.host.time_s) if self.lockstep else time.monotonic
+        self.watchdog = CommandWatchdog(cmd_timeout_s, clock)
+        self.schedule: Schedule | None = None if self.lockstep else Schedule(self.period_s / self.speed)
+        self._closed = False
+        k = self.keys
+        # cmd key -> target, and device path -> target (a StepReq names devices by path)
+        self.cmd_keys: dict[str, CmdTarget] = {}
+        self._cmd_paths: dict[str, CmdTarget] = {}
+        self.requests: dict[str, Handler] = {}  # full request key -> handler
+        for addr in host.devices:
+            cmd_type = host.command_type(addr)
+            if cmd_type is not None:
+                target = CmdTarget(addr, cmd_type, k.cmd(addr))
+                self.cmd_keys[target.key] = self._cmd_paths[str(addr)] = target
+            for name, req in host.requests(addr).items():
+                self.requests[k.req(addr, name)] = self._handler(req)
+            if cmd_type is not None:  # the host, not the driver, decides who may command
+                self.requests[k.req(addr, "control")] = self._handler(
+                    Request(ControlReq, lambda r, a=addr: self._on_control(a, r)))
+        self.requests[k.sim_req("info")] = self._on_info
+        self.requests[k.sim_req("reset")] = lambda raw, key: self._reset(decode(raw, ResetReq, key=key))
+        self.requests[k.sim_req("reset_task")] = self._on_reset_task
+        self.requests[k.sim_req("stats")] = self._on_stats
+        self.requests[k.sim_req("map")] = self._on_map
+        self._after_request: StepOut | None = None  # what a request asks the front-end to publish
+
+    # ---- the clock ---------------------------------------------------------------------------
+
+    @property
+    def period_s(self) -> float:
+        """[s] time per step (the world's control period, or the drivers' data period)."""
+        return self.host.period_s
+
+    @property
+    def devices(self) -> list[DeviceAddr]:
+        """Every hosted device."""
+        return self.host.devices
+
+    def start(self) -> StepOut:
+        """The first sample, taken when a front-end opens (a world that cannot sample fails
+        here, before anyone is told the server is ready). Every front-end takes it, because
+        sampling draws the sensors' noise: a run is the same whichever front-end serves it."""
+        return self.sample()
+
+    def sample(self, step_id: int = 0, t0: float | None = None) -> StepOut:
+        """Every device's data now, as a step to publish (the world does not move)."""
+        host = self.host
+        bodies, tasks = host.sample_bodies(), host.task_bodies()
+        if t0 is not None:
+            self.stats.step_engine_s += time.perf_counter() - t0
+        return StepOut(host.time_s, host.seq, step_id, bodies, tasks, self.control.wire)
+
+    def _advance(self, step_id: int) -> StepOut:
+        t0 = time.perf_counter()
+        for addr in self.watchdog.expired():
+            self.stop_base(addr, f"no valid command for {self.watchdog.timeout_s:g} s")
+        self.host.step()
+        out = self.sample(step_id, t0)
+        out.advanced = True
+        self.stats.step_busy_s += time.perf_counter() - t0
+        self.stats.steps += 1
+        return out
+
+    def tick(self) -> StepOut:
+        """A real-time step (the front-end's ticker says it is due)."""
+        return self._advance(0)
+
+    # ---- what clients send -------------------------------------------------------------------
+
+    def step(self, payload: bytes, client: bytes) -> StepOut | None:
+        """A lockstep StepReq from ``client``: apply its commands, advance one period.
+
+        Returns the step to publish (a refused step comes back with ``refused`` set and the
+        world as it was), or None if the payload is not a StepReq (counted) or this server
+        runs in real time (counted, logged).
+        """
+        if not self.lockstep:
+            self.stats.ignored_steps += 1
+            self.badlog.warning("step request ignored: this server runs in real time")
+            return None
+        try:
+            req = decode(payload, StepReq, key=self.keys.sim_step)
+        except DecodeError as exc:
+            self.bad(exc)
+            return None
+        return self.step_commands(req.step_id, req.commands, client)
+
+    def step_commands(self, step_id: int, commands: dict[str, bytes | BaseModel], client: bytes) -> StepOut:
+        """A decoded step request: ``commands`` (device path -> cmd payload, or a command
+        message from a client in this process) then one period."""
+        if not self.control.step_allowed(client):
+            return self._refuse_step(step_id, client)
+        for path, payload in commands.items():
+            target = self._cmd_paths.get(path)
+            if target is None:
+                self.stats.bad_commands += 1
+                known = ", ".join(self._cmd_paths) or "none"
+                self.badlog.warning(
+                    f"step request on '{self.keys.sim_step}': command for {path!r} refused:"
+                    f" no such device takes commands (these do: {known})"
+                )
+                continue
+            self.command(target, payload, client)
+        return self._advance(step_id)
+
+    def _refuse_step(self, step_id: int, client: bytes) -> StepOut:
+        """A refused step: a frame that says why, with no data; the world does not move."""
+        held = self.control.first_holder()
+        who = self.control.describe(held[1]) if held is not None else "another client"
+        why = (f"step refused: control of {held[0] if held else 'the world'} is held by {who};"
+               " only the client holding control may step a lockstep world")
+        self.badlog.warning(f"step request from {self.control.describe(client)} refused: {why}", kind="step-refused")
+        host = self.host
+        return StepOut(host.time_s, host.seq, step_id, {}, host.task_bodies(), self.control.wire, refused=why)
+
+    def command(self, target: CmdTarget, payload: bytes | BaseModel, client: bytes = b"") -> bool:
+        """A command for ``target`` from ``client``: validated, checked against control,
+        applied. Returns whether it was applied (a refusal is counted and logged).
+
+        ``payload`` is wire bytes, or, from a client in this process, the command message
+        itself (validated when it was made: only its type is checked here).
+        """
+        addr, key = target.addr, target.key
+        try:
+            if isinstance(payload, BaseModel):
+                if type(payload) is not target.type:
+                    raise DecodeError(key, f"expected message type '{message_name(target.type)}',"
+                                           f" got {type(payload).__name__}", kind="message type")
+                cmd = payload
+            else:
+                cmd = decode(payload, target.type, key=key)
+        except DecodeError as exc:
+            self.bad(exc)
+            return False
+        if not all(math.isfinite(v) for v in cmd.__dict__.values() if isinstance(v, float)):
+            self.stats.bad_commands += 1
+            self.badlog.warning(f"command on '{key}' refused: non-finite value in {cmd!r}")
+            return False
+        if not self.control.command_allowed(addr, client):
+            holder = self.control.holder_of(addr)
+            why = (f"control is held by {self.control.describe(holder)}" if holder is not None
+                   else "that client has disconnected")  # a late command of a departed client
+            self.badlog.warning(f"command on '{key}' from {self.control.describe(client)} refused: {why}",
+                                kind="control-refused")
+            return False
+        try:
+            self.host.command(addr, cmd)
+        except (ValueError, KeyError) as exc:
+            self.stats.bad_commands += 1
+            self.badlog.warning(f"command on '{key}' refused: {exc}")
+            return False
+        self.stats.commands += 1
+        if addr.interface is Interface.POSITION2D:
+            self.watchdog.commanded(addr, cmd.state is not MotorState.OFF and (cmd.vx != 0.0 or cmd.vy != 0.0
+                                                                                or cmd.va != 0.0))
+        return True
+
+    def bad(self, exc: DecodeError) -> None:
+        """Count and log (rate-limited, per key and kind) a payload that did not decode."""
+        self.stats.decode_errors += 1
+        self.badlog.warning(str(exc), kind=f"{exc.key}: {exc.kind}")  # e.g. one key's NaN speeds
+
+    def stop_base(self, addr: DeviceAddr, why: str) -> None:
+        """Stop one base now (watchdog, its controller left); a failing driver is logged."""
+        try:
+            self.host.command(addr, STOP)
+        except Exception as exc:
+            log.warning("stopping %s (%s): %s", addr, why, exc)
+            return
+        self.watchdog.forget(addr)
+        self.badlog.warning(f"{addr} stopped: {why}", kind="watchdog")
+
+    # ---- clients arriving and leaving ---------------------------------------------------------
+
+    def client_up(self, client: bytes, label: str) -> None:
+        """A client announced itself (its liveliness token appeared)."""
+        self.control.client_up(client, label)
+
+    def client_down(self, client: bytes, label: str = "") -> None:
+        """A client left (its token went): it loses control, and the bases it held stop now."""
+        for addr in self.control.client_down(client):
+            self.stop_base(addr, f"its controller {label or '?'} (client {client.decode(errors='replace')})"
+                                 " disconnected")
+
+    def client_event(self, up: bool, token_key: str) -> None:
+        """A client token ``<prefix>/@client/<id>/<label>`` came (``up``) or went."""
+        parts = token_key.split("/")
+        if len(parts) < 2:
+            return
+        client, label = parts[-2].encode(), parts[-1]
+        if up:
+            self.client_up(client, label)
+        else:
+            self.client_down(client, label)
+
+    # ---- requests ----------------------------------------------------------------------------
+
+    def request(self, key: str, raw: bytes) -> tuple[bytes, StepOut | None]:
+        """Answer the request on ``key``: (reply payload, a step to publish before the reply).
+
+        A reset publishes the rebuilt world's step-0 data before its Ack, so a client that
+        has the Ack has that frame. Every failure is an Ack(ok=False) naming it; nothing
+        raises.
+        """
+        handler = self.requests.get(key)
+        self._after_request = None
+        try:
+            if handler is None:
+                raise LookupError(f"no request '{key}' here")
+            reply: BaseModel = handler(raw, key)
+        except DecodeError as exc:
+            self.bad(exc)
+            reply = Ack(ok=False, error=str(exc))
+        except Exception as exc:  # a driver's refusal goes back to the caller, not the log
+            reply = Ack(ok=False, error=f"{key}: {type(exc).__name__}: {exc}")
+        self.stats.queries += 1
+        out, self._after_request = self._after_request, None
+        return encode(reply), out
+
+    @staticmethod
+    def _handler(req: Request) -> Handler:
+        def run(raw: bytes, key: str) -> BaseModel:
+            return req.handle(decode(raw, req.type, key=key))
+
+        return run
+
+    def world_info(self) -> WorldInfo:
+        """What ``sim/req/info`` answers: the world (if any), its mode, robots, devices and task."""
+        return self.host.world_info(mode=TimeMode.LOCKSTEP if self.lockstep else TimeMode.REALTIME, speed=self.speed)
+
+    def server_stats(self) -> ServerStats:
+        """What ``sim/req/stats`` answers: the counters, the control table and the watchdog."""
+        return ServerStats(
+            **dataclasses.asdict(self.stats), refused_commands=dict(self.control.refused),
+            refused_steps=self.control.refused_steps, watchdog_stops=self.watchdog.stops,
+            cmd_timeout_s=self.watchdog.timeout_s)
+
+    def _on_control(self, addr: DeviceAddr, req: ControlReq) -> ControlState:
+        client = req.client.encode()
+        ok = self.control.take(addr, client) if req.take else self.control.release(addr, client)
+        holder = self.control.holder_of(addr)
+        if req.take is False and ok:
+            self.stop_base(addr, "its controller released control")
+        return ControlState(
+            device=str(addr), granted=ok, holder=holder.decode() if holder is not None else None,
+            holder_label=self.control.labels.get(holder, "") if holder is not None else "", seq=self.host.seq,
+        )
+
+    def _on_stats(self, raw: bytes, key: str) -> ServerStats:
+        decode(raw, StatsReq, key=key)
+        return self.server_stats()
+
+    def _on_info(self, raw: bytes, key: str) -> WorldInfo:
+        decode(raw, InfoReq, key=key)  # the request carries nothing, but must be one
+        return self.world_info()
+
+    def _on_map(self, raw: bytes, key: str) -> WorldMap:
+        decode(raw, MapReq, key=key)
+        return self.host.world_map()
+
+    def _reset(self, req: ResetReq) -> Ack:
+        host = self.host
+        seed = (host.world.seed if host.world is not None else 0) if req.seed is None else req.seed
+        try:
+            host.reset(seed)
+        except Exception as exc:  # the world is as it was: say so and carry on
+            return Ack(ok=False, error=f"reset with seed {seed}: {exc}")
+        self.watchdog.clear()  # the rebuilt robots stand still
+        self._after_request = self.sample()  # seq 0 data and tick go out before the Ack
+        if self.schedule is not None:
+            self.schedule.restart()
+        return Ack()
+
+    def _on_reset_task(self, raw: bytes, key: str) -> WorldInfo:
+        """Start the task over where the robots stand; the reply is the info after it (its
+        ``seq`` is the last step with the old task state: later frames carry the new one)."""
+        decode(raw, ResetTaskReq, key=key)
+        self.host.reset_task()
+        return self.world_info()
+
+    # ---- closing -----------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Stop the robots and close the drivers (once; a failing driver does not block it)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.host.close()  # stops every base first
+        finally:
+            self.badlog.flush()  # what the rate limit held back, per kind, is not lost
+
+    def __repr__(self) -> str:
+        return f"DeviceServer({self.host!r}, {'lockstep' if self.lockstep else f'real time x{self.speed:g}'})"
+

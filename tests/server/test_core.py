@@ -1,0 +1,132 @@
+"""The server core driven directly, without Zenoh: steps, commands, control, the watchdog,
+requests and the real-time schedule, on a real simulated world (B1: fixed starts)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import msgpack
+import pytest
+
+from ais.proto import Ack, DeviceAddr, Interface, decode, encode
+from ais.proto.codec import from_body
+from ais.proto.control import ControlReq, ControlState
+from ais.proto.position2d import Position2dCmd, Position2dData
+from ais.proto.sim import Clock, InfoReq, ResetReq, StatsReq, ServerStats, TimeMode, WorldInfo, step_payload
+from ais.server.core import DeviceServer
+from ais.server.hosting import open_host
+
+BASE = DeviceAddr(robot="pioneer", interface=Interface.POSITION2D, index=0)
+A, B = b"client-a", b"client-b"
+
+
+def _core(*, lockstep: bool = True, **kw: object) -> DeviceServer:
+    core = DeviceServer(open_host(["pioneer"], world="B1", seed=0), lockstep=lockstep, **kw)  # type: ignore[arg-type]
+    core.start()
+    return core
+
+
+@pytest.fixture
+def core() -> Iterator[DeviceServer]:
+    c = _core()
+    c.client_up(A, "aisc-a")
+    c.client_up(B, "aisc-b")
+    yield c
+    c.close()
+
+
+def _go(vx: float = 0.5, va: float = 0.0) -> dict[str, bytes]:
+    return {str(BASE): encode(Position2dCmd(vx=vx, va=va))}
+
+
+def _x(out) -> float:
+    cls, body = out.bodies[BASE]
+    return from_body(cls, body).px
+
+
+def test_a_step_applies_its_commands_then_advances_one_period(core: DeviceServer) -> None:
+    x0 = _x(core.sample())
+    outs = [core.step(step_payload(i, _go()), A) for i in range(1, 11)]
+    assert [o.seq for o in outs] == list(range(1, 11)) and [o.step_id for o in outs] == list(range(1, 11))
+    assert outs[-1].time_s == pytest.approx(10 * core.period_s)
+    assert _x(outs[-1]) > x0 + 0.05  # it drove forward
+    assert core.stats.steps == 10 and core.stats.commands == 10
+    # the step's payloads are the wire's: the frame decodes, its clock names the holder
+    data, clock, frame = outs[-1].payloads()
+    assert decode(clock, Clock).control == {str(BASE): A.decode()}
+    assert decode(data[BASE], Position2dData).px == _x(outs[-1])
+
+
+def test_a_step_from_a_client_holding_nothing_is_refused_while_another_holds(core: DeviceServer) -> None:
+    core.step(step_payload(1, _go()), A)  # A's first command takes control
+    seq = core.host.seq
+    out = core.step(step_payload(2, _go(-0.5)), B)
+    assert out is not None and out.refused and "held by aisc-a (client client-a)" in out.refused
+    assert core.host.seq == seq and out.bodies == {}  # the world did not move
+    assert core.control.refused_steps == 1
+
+
+def test_control_is_handed_over_only_on_release_or_departure(core: DeviceServer) -> None:
+    take = core.requests[core.keys.req(BASE, "control")]
+    assert take(encode(ControlReq(client="client-a", take=True)), "k").granted
+    refused = take(encode(ControlReq(client="client-b", take=True)), "k")
+    assert isinstance(refused, ControlState) and not refused.granted and refused.holder_label == "aisc-a"
+    assert not core.command(core.cmd_keys[core.keys.cmd(BASE)], encode(Position2dCmd(vx=1.0, va=0.0)), B)
+    assert core.control.refused[str(BASE)] == 1
+    core.client_down(A, "aisc-a")  # A's token went: B may take it now
+    assert take(encode(ControlReq(client="client-b", take=True)), "k").granted
+
+
+def test_the_watchdog_stops_a_base_after_its_timeout_in_simulated_time() -> None:
+    core = _core(cmd_timeout_s=0.5)
+    try:
+        core.client_up(A, "a")
+        core.step(step_payload(1, _go(0.6)), A)
+        moving = [core.step(step_payload(i, {}), A) for i in range(2, 5)]
+        assert all(from_body(*o.bodies[BASE]).vx > 0.3 for o in moving)  # within the timeout: still driving
+        for i in range(5, 15):
+            last = core.step(step_payload(i, {}), A)
+        assert core.watchdog.stops == 1 and from_body(*last.bodies[BASE]).vx == 0.0
+    finally:
+        core.close()
+
+
+def test_bad_payloads_are_counted_and_answered_never_raised(core: DeviceServer) -> None:
+    assert core.step(b"\x00garbage", A) is None and core.stats.decode_errors == 1
+    nan = msgpack.packb({"v": 3, "t": "position2d.cmd", "b": {"vx": float("nan"), "va": 0.0}})
+    assert not core.command(core.cmd_keys[core.keys.cmd(BASE)], nan, A)
+    assert core.stats.decode_errors == 2
+    out = core.step(step_payload(1, {"pioneer/position2d/7": encode(Position2dCmd(vx=1.0, va=0.0))}), A)
+    assert out is not None and not out.refused and core.stats.bad_commands == 1
+    reply, publish = core.request(core.keys.sim_req("info"), b"not a request")
+    ack = decode(reply, Ack)
+    assert not ack.ok and "sim/req/info" in ack.error and publish is None
+    reply, _ = core.request(core.keys.sim_req("nope"), encode(InfoReq()))
+    assert "no request" in decode(reply, Ack).error
+
+
+def test_requests_answer_as_over_the_wire(core: DeviceServer) -> None:
+    info = decode(core.request(core.keys.sim_req("info"), encode(InfoReq()))[0], WorldInfo)
+    assert info.mode is TimeMode.LOCKSTEP and info.world == "B1" and info.robots[0].name == "pioneer"
+    for i in range(1, 6):
+        core.step(step_payload(i, _go()), A)
+    reply, publish = core.request(core.keys.sim_req("reset"), encode(ResetReq(seed=4)))
+    assert decode(reply, Ack).ok and publish is not None and publish.seq == 0  # step 0 goes out before the Ack
+    stats = decode(core.request(core.keys.sim_req("stats"), encode(StatsReq()))[0], ServerStats)
+    assert stats.steps == 5 and stats.queries == 2
+
+
+def test_real_time_has_a_schedule_and_ignores_step_requests() -> None:
+    core = _core(lockstep=False, speed=2.0)
+    try:
+        assert core.schedule is not None and core.schedule.interval_s == pytest.approx(core.period_s / 2.0)
+        assert core.step(step_payload(1, {}), A) is None and core.stats.ignored_steps == 1
+        out = core.tick()
+        assert out.advanced and out.seq == 1 and core.stats.steps == 1
+    finally:
+        core.close()
+
+
+def test_lockstep_needs_a_world() -> None:
+    with pytest.raises(ValueError, match="speed"):
+        DeviceServer(open_host(["pioneer"], world="B1"), speed=0.0)
