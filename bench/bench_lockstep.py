@@ -10,6 +10,12 @@
     is that trial's simulated time over its wall time, as a user running a trial sees it.
 (p) the same with ``aisd serve --cpu N`` (N: the last CPU): the engine thread alone on one CPU,
     every other thread of both processes off it (``aisc run --cpu`` does this).
+(i) (b)'s loop on the in-process transport (``PlayerClient.in_process``): the server core in the
+    client's own process, one core, no Zenoh.
+(t) the main job's trial (``aisc run idiotypic``: W2, seed 0, the shipped genes and params), whole,
+    on the in-process transport and over Zenoh (a lockstep aisd child process), one after the
+    other in each round, each in its own warm process: "x real time" is the trial's simulated
+    time over its wall time.
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
     z_ping/z_pong do it: the pong echoes in its callback, the ping waits in recv().
 (d) For reference, (b)'s message pattern in plain Zenoh with no engine and no codec: the client
@@ -103,12 +109,17 @@ class EngineLoop:
 
 
 class ClosedLoop:
-    """(b) a client in this process, aisd in its own, lockstep over tcp loopback; (p) with ``cpu``."""
+    """(b) a client in this process, aisd in its own, lockstep over tcp loopback; (p) with
+    ``cpu``; (i) with ``inproc``, the server core in this process."""
 
-    def __init__(self, world: str, cpu: int | None = None) -> None:
+    def __init__(self, world: str, cpu: int | None = None, inproc: bool = False) -> None:
         self.cpu, self.cpus = cpu, available_cpus()
-        self.server = EmbeddedServer(world, ["pioneer"], lockstep=True, seed=0, cpu=cpu)
-        self.client = PlayerClient(self.server.endpoint, timeout_s=10.0)
+        if inproc:
+            self.server = None
+            self.client = PlayerClient.in_process(world, ["pioneer"], seed=0, timeout_s=10.0)
+        else:
+            self.server = EmbeddedServer(world, ["pioneer"], lockstep=True, seed=0, cpu=cpu)
+            self.client = PlayerClient(self.server.endpoint, timeout_s=10.0)
         self.pos = Position2dProxy(self.client, robot="pioneer")
         self.sonar = SonarProxy(self.client, robot="pioneer")
         self.blob = BlobfinderProxy(self.client, robot="pioneer")
@@ -137,11 +148,34 @@ class ClosedLoop:
                 (after.step_busy_s - before.step_busy_s) / steps)
 
     def close(self) -> float:
-        """Stop; returns the server's VmRSS [KiB]."""
-        rss = _vm_rss_kib(self.server.pid)
+        """Stop; returns the server's VmRSS [KiB] (in process: this process's)."""
+        rss = _vm_rss_kib(self.server.pid if self.server is not None else os.getpid())
         self.client.close()
-        self.server.stop()
+        if self.server is not None:
+            self.server.stop()
         return rss
+
+
+class MainTrial:
+    """(t) the main job's trial, on a warm server of its own (``transport`` inproc or zenoh)."""
+
+    def __init__(self, transport: str) -> None:
+        from ais.client.embedded import open_embedded
+        from ais.client.trial import TrialSpec, run_trial
+
+        self._run_trial, self.spec = run_trial, TrialSpec(robot="pioneer", controller="idiotypic", seed=0)
+        self.emb = open_embedded("W2", ["pioneer"], seed=0, transport=transport)
+        self.run()  # warm: numba's kernels, the caches
+
+    def run(self) -> dict:
+        t0 = time.perf_counter()
+        r = self._run_trial(self.emb.client, self.spec)
+        wall = time.perf_counter() - t0
+        return {"wall": wall, "sim_s": r.time_s, "steps": r.steps, "summary": [r.time_s, r.collisions, r.selections]}
+
+    def close(self) -> dict:
+        self.emb.close()
+        return {}
 
 
 FRAME = b"f" * 670  # the size of a W2 Pioneer frame (3 devices and the tick)
@@ -257,7 +291,7 @@ def _windows(per: list[float]) -> list[float]:
     return [_med(per[i:i + WINDOW]) for i in range(0, len(per) - WINDOW + 1, WINDOW)]
 
 
-PARTS = ("engine", "loop", "pinned", "raw")
+PARTS = ("engine", "loop", "pinned", "raw", "inproc", "trial-inproc", "trial-zenoh")
 
 
 def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: float) -> None:
@@ -270,8 +304,11 @@ def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: floa
         eng = EngineLoop(world)
         run = lambda: {"a": eng.run(steps), "a_idle": eng.run(steps // 4, idle_s=0.0005)}  # noqa: E731
         close = lambda: eng.eng.close() or {}  # noqa: E731
-    elif kind in ("loop", "pinned"):
-        loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None)
+    elif kind.startswith("trial-"):
+        trial = MainTrial(kind.removeprefix("trial-"))
+        run, close = trial.run, trial.close
+    elif kind in ("loop", "pinned", "inproc"):
+        loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None, inproc=kind == "inproc")
         trial_steps = max(1, round(trial_s / loop.client.period_s))
 
         def run() -> dict:
@@ -351,7 +388,9 @@ def main() -> None:
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
     eng, raw = (Part(kind, args.world, args.steps, None, args.trial_s) for kind in ("engine", "raw"))
     loop = Part("loop", args.world, args.steps, None, args.trial_s)
+    inproc = Part("inproc", args.world, args.steps, None, args.trial_s)
     pinned = Part("pinned", args.world, args.steps, cpu, args.trial_s) if cpu is not None else None
+    t_in, t_zen = (Part(f"trial-{t}", args.world, args.steps, None, args.trial_s) for t in ("inproc", "zenoh"))
     rows: list[dict] = []
     try:
         for r in range(args.rounds):
@@ -362,6 +401,11 @@ def main() -> None:
             if pinned is not None:
                 got = pinned.run()
                 row.update(p=got["per"], p_wall=got["wall"], p_eng=got["engine"])
+            got = inproc.run()
+            row.update(i=got["per"], i_wall=got["wall"], i_eng=got["engine"])
+            for name, part in (("ti", t_in), ("tz", t_zen)):
+                got = part.run()
+                row.update({name: got["sim_s"] / got["wall"], f"{name}_summary": got["summary"]})
             rows.append(row)
             line = (f"  round {r + 1}: ref {row['ref'] * 1e3:.2f} ms  a {_med(row['a']) * 1e6:3.0f}"
                     f"  b {len(row['b']) * row['period'] / row['b_wall']:4.0f} x (median step {_med(row['b']) * 1e6:3.0f},"
@@ -369,10 +413,13 @@ def main() -> None:
             if pinned is not None:
                 line += (f"  p {len(row['p']) * row['period'] / row['p_wall']:4.0f} x (median step"
                          f" {_med(row['p']) * 1e6:3.0f}, engine {row['p_eng'] * 1e6:3.0f})")
+            line += f"  i {len(row['i']) * row['period'] / row['i_wall']:4.0f} x"
+            line += f"  t {row['ti']:4.0f} x in process, {row['tz']:4.0f} x zenoh"
             line += f"  c {_med(row['c']) * 1e6:3.0f}  d {_med(row['d']) * 1e6:3.0f} us"
             print(line, flush=True)
     finally:
         rss = loop.close()["rss_kib"]
+        inproc.close(), t_in.close(), t_zen.close()
         if pinned is not None:
             pinned.close()
         raw.close()
@@ -385,7 +432,7 @@ def main() -> None:
           f" (mean {statistics.fmean(A) * 1e6:.0f} us = {period / statistics.fmean(A):.0f} x, run between the other"
           f" parts); with 0.5 ms idle between steps {_med([x for row in rows for x in row['a_idle']]) * 1e6:.0f} us"
           " (cold caches, as in the loop)")
-    for name, label in (("b", "(b) closed loop tcp:"), ("p", f"(p) b with --cpu {cpu}:")):
+    for name, label in (("b", "(b) closed loop tcp:"), ("p", f"(p) b with --cpu {cpu}:"), ("i", "(i) b in process:")):
         if name not in rows[0]:
             continue
         xs = [len(row[name]) * period / row[f"{name}_wall"] for row in rows]
@@ -404,6 +451,11 @@ def main() -> None:
                   f" ({len(wins)} stretches; they move with the shared host's load)")
         print(f"    lockstep overhead (median step - engine) / ping-pong: {_med(over):.2f} x"
               f" (rounds {', '.join(f'{x:.2f}' for x in over)})" + ("   [target <= 1.5x]" if name == "b" else ""))
+    ti, tz = [row["ti"] for row in rows], [row["tz"] for row in rows]
+    same = all(row["ti_summary"] == row["tz_summary"] for row in rows)
+    print(f"(t) the main job's W2 trial: in process {_med(ti):.0f} x real time (rounds {', '.join(f'{x:.0f}' for x in ti)}),"
+          f" over zenoh {_med(tz):.0f} x (rounds {', '.join(f'{x:.0f}' for x in tz)}); ratio"
+          f" {_med([a / b for a, b in zip(ti, tz)]):.2f} x; same result on both: {same}   [target in process >= 1500x]")
     print(f"    in aisd per (b) step (medians of the rounds): engine {_med([row['b_eng'] for row in rows]) * 1e6:.0f} us,"
           f" engine + decode + encode + puts {_med([row['b_busy'] for row in rows]) * 1e6:.0f} us")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"

@@ -95,15 +95,35 @@ def inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return np.all(cross >= -1e-12, axis=1)
 
 
-def box_gap(box: Box, segs: np.ndarray, boxes: list[Box]) -> float:
+def _near(corners: np.ndarray, segs: np.ndarray, within: float) -> np.ndarray:
+    """The rows of segs whose bounding box lies within ``within`` of the corners' bounding box.
+
+    The gap between bounding boxes never exceeds the gap between what they bound, so every
+    segment closer than ``within`` is kept (and some farther ones: harmless).
+    """
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    sx0, sx1 = np.minimum(segs[:, 0], segs[:, 2]), np.maximum(segs[:, 0], segs[:, 2])
+    sy0, sy1 = np.minimum(segs[:, 1], segs[:, 3]), np.maximum(segs[:, 1], segs[:, 3])
+    dx = np.maximum(0.0, np.maximum(sx0 - hi[0], lo[0] - sx1))
+    dy = np.maximum(0.0, np.maximum(sy0 - hi[1], lo[1] - sy1))
+    return segs[dx * dx + dy * dy <= within * within * (1.0 + 1e-9) + 1e-12]
+
+
+def box_gap(box: Box, segs: np.ndarray, boxes: list[Box], within: float = math.inf) -> float:
     """[m] the smallest gap between a box and segments (0 if it lies inside one of the boxes).
 
     segs must hold the edges of the boxes too; boxes are only tested for containment.
+    ``within``: the caller only asks whether the gap is below this; a gap that is not comes
+    back as some value >= ``within`` (inf), and one that is comes back exact. Segments whose
+    bounding box is farther than that are skipped: the distances of the others are computed
+    element by element as before, so the answer is the same, at a fraction of the cost.
     """
+    mine = box.corners()
+    if len(segs) and math.isfinite(within):
+        segs = _near(mine, np.asarray(segs, float).reshape(-1, 4), within)
     gap = float(segment_distance(box.segments(), segs).min()) if len(segs) else math.inf
     if gap == 0.0:
         return 0.0
-    mine = box.corners()
     r = math.hypot(box.sx, box.sy) / 2.0
     for other in boxes:
         if math.hypot(other.cx - box.cx, other.cy - box.cy) > r + math.hypot(other.sx, other.sy) / 2.0:
@@ -313,7 +333,7 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             box = Box(cx, cy, sx, sy, yaw)
             if not _box_in_region(box, spec.region, is_free):
                 continue
-            if box_gap(box, all_segs(), boxes) < c or not start_ok(box):
+            if box_gap(box, all_segs(), boxes, within=c) < c or not start_ok(box):
                 continue
             color = int(spec.obstacle_colors[int(rng.integers(len(spec.obstacle_colors)))])
             height = float(rng.uniform(*spec.obstacle_height_m))
@@ -333,7 +353,7 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             cand = Box(cx, cy, spec.block_size_m[0], spec.block_size_m[1], yaw)
             if not _box_in_region(cand, spec.region, is_free):
                 continue
-            if box_gap(cand, all_segs(), boxes) < c or not start_ok(cand):
+            if box_gap(cand, all_segs(), boxes, within=c) < c or not start_ok(cand):
                 continue
             if any(math.hypot(x - cx, y - cy) < spec.min_start_block_m for x, y, _ in fixed_starts):
                 continue

@@ -15,6 +15,7 @@ from pydantic import BaseModel
 from ais.drivers.base import Request, RobotSpec, WorldDriver, standard_requests
 from ais.drivers.sim.engine import Engine, RobotSlot
 from ais.drivers.sim.start_check import check_starts
+from ais.drivers.sim.layout import Layout
 from ais.drivers.sim.world_build import build_layout
 from ais.drivers.sim.world_file import WorldFile
 from ais.drivers.sim.worldmap import world_map
@@ -35,12 +36,24 @@ class SimWorld(WorldDriver):
         self.world = world
         self._slots = [RobotSlot(r.name, r.description, options=dict(r.options)) for r in robots]
         self._seed = int(seed)
+        self._layout: tuple[int, Layout] | None = None  # the last seed's layout, checked, read-only
         self._engine = self._build(self._seed)
 
-    def _build(self, seed: int) -> Engine:
+    def _layout_for(self, seed: int) -> Layout:
+        """The layout of ``seed``: a pure function of the file and the seed, so the last one
+        is kept (an experiment's pair runs two trials in one scenario; a seeded placement
+        costs up to 0.4 s). Its arrays are read-only, so no engine can change the kept copy."""
+        if self._layout is not None and self._layout[0] == seed:
+            return self._layout[1]
         layout = build_layout(self.world, seed)
         check_starts(layout, [(s.name, s.description.body.bounding_radius_m) for s in self._slots])
-        return Engine(layout, self._slots, seed=seed, period_s=self.world.period_s)
+        for a in (layout.segments, layout.kinds, layout.rgb, layout.z_m):
+            a.flags.writeable = False
+        self._layout = (seed, layout)
+        return layout
+
+    def _build(self, seed: int) -> Engine:
+        return Engine(self._layout_for(seed), self._slots, seed=seed, period_s=self.world.period_s)
 
     @property
     def engine(self) -> Engine:

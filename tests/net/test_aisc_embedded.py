@@ -51,7 +51,9 @@ def test_an_embedded_server_that_fails_always_raises_its_own_error():
 
 
 def test_aisc_run_and_evolve_report_aisds_error(tmp_path):
-    line = _one_error_line(_aisc("run", "idiotypic", "--world", "nosuch.toml"))
+    line = _one_error_line(_aisc("run", "idiotypic", "--world", "nosuch.toml"))  # in process
+    assert line == "aisc: error: nosuch.toml: no such world file"
+    line = _one_error_line(_aisc("run", "idiotypic", "--world", "nosuch.toml", "--transport", "zenoh"))
     assert line == "aisc: error: the embedded aisd server did not start: nosuch.toml: no such world file"
     line = _one_error_line(_aisc("evolve", "--world", "W9", "--out", str(tmp_path / "g.txt"), "--populations", "1",
                                  "--size", "2", "--generations", "1"))
