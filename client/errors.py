@@ -45,3 +45,8 @@ class ControlHeld(ClientError):
         self.device = device
         self.holder = holder
         self.holder_label = holder_label
+
+
+class LockstepIdle(ClientError):
+    """A lockstep world that nobody steps: this client holds no control, and no other client
+    does, so no frame will come. Take control (a command, or ``take_control``) to step it."""

@@ -15,10 +15,9 @@ Only lockstep is offered: in process nothing else could pace a real-time world.
 
 from __future__ import annotations
 
-import secrets
 from collections import deque
 from collections.abc import Sequence
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
@@ -30,6 +29,9 @@ from ais.proto.sim import Clock
 from ais.server.core import DeviceServer, StepOut
 from ais.server.hosting import open_host
 from ais.server.watchdog import DEFAULT_TIMEOUT_S
+
+if TYPE_CHECKING:
+    from ais.client.player import PlayerClient
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -49,37 +51,23 @@ class InProcessTransport:
     config_file = None
     session = None
 
-    def __init__(self, core: DeviceServer, *, label: str, on_bad: OnBad, where: str = "in-process") -> None:
+    def __init__(self, core: DeviceServer, *, client_id: str, label: str, on_bad: OnBad,
+                 where: str = "in-process") -> None:
         if not core.lockstep:
             raise ValueError("the in-process transport runs lockstep servers only (nothing else paces real time)")
         self.core = core
         self.keys = core.keys
         self.where = where
-        self.client_id = secrets.token_hex(16)  # as random as a Zenoh session id
-        self._cid = self.client_id.encode()
+        self.client_id = client_id
         self._on_bad = on_bad
         self._published: deque[FrameData] = deque()  # frames a request made (a reset's step 0)
         self._paths: dict[DeviceAddr, str] = {a: str(a) for a in core.devices}
         self._fault: str | None = None
         self._closed = False
         core.start()  # as aisd does at open: nobody sees it, but it draws the sensors' noise
-        core.client_up(self._cid, label)
+        core.client_up(client_id, label)  # as a Zenoh client's liveliness token announces it
 
-    @classmethod
-    def open(cls, world: str, robots: Sequence[str] = ("pioneer",), *, seed: int = 0, prefix: str = "ais",
-             label: str, on_bad: OnBad, cmd_timeout_s: float = DEFAULT_TIMEOUT_S) -> "InProcessTransport":
-        """Open the drivers for ``robots`` in ``world`` (built with ``seed``) behind a lockstep core."""
-        host = open_host(list(robots), world=world, seed=seed)
-        try:
-            core = DeviceServer(host, lockstep=True, prefix=prefix, cmd_timeout_s=cmd_timeout_s)
-        except BaseException:
-            host.close()
-            raise
-        try:
-            return cls(core, label=label, on_bad=on_bad, where=f"in-process server of {world}")
-        except BaseException:
-            core.close()
-            raise
+
 
     # ---- frames -------------------------------------------------------------------------
 
@@ -96,9 +84,9 @@ class InProcessTransport:
             self._fault = f"{type(exc).__name__}: {exc}"
             raise InProcessFault(f"{self.where} failed in {what}: {self._fault}") from exc
 
-    def step(self, step_id: int, commands: dict[str, bytes | BaseModel]) -> FrameData:
+    def step(self, step_id: int, commands: dict[str, bytes | BaseModel], grant: bytes) -> FrameData:
         """Apply ``commands`` and advance one period; the frame of that step."""
-        out = self._call("a step", self.core.step_commands, step_id, commands, self._cid)
+        out = self._call("a step", self.core.step_commands, step_id, commands, grant)
         return self._frame(out)
 
     def frames(self) -> list[FrameData]:
@@ -133,17 +121,17 @@ class InProcessTransport:
 
     # ---- commands and requests ----------------------------------------------------------
 
-    def put_command(self, key: str, payload: bytes | BaseModel) -> None:
+    def put_command(self, key: str, payload: bytes | BaseModel, grant: bytes) -> None:
         """A command on a cmd key, applied now (a key no device owns is ignored, as aisd does)."""
         target = self.core.cmd_keys.get(key)
         if target is not None:
-            self._call(f"a command on '{key}'", self.core.command, target, payload, self._cid)
+            self._call(f"a command on '{key}'", self.core.command, target, payload, grant)
 
-    def request(self, key: str, payload: bytes, timeout_s: float) -> bytes:
+    def request(self, key: str, payload: bytes, timeout_s: float, grant: bytes = b"") -> bytes:
         """The core's reply; a request no handler serves fails as a get nobody answers would."""
         if key not in self.core.requests:
             raise ServerTimeout(f"no reply to '{key}' from {self.where}: no such request")
-        reply, publish = self._call(f"request '{key}'", self.core.request, key, payload)
+        reply, publish = self._call(f"request '{key}'", self.core.request, key, payload, grant)
         if publish is not None:
             self._published.append(self._frame(publish))
         return reply
@@ -173,3 +161,36 @@ class InProcessTransport:
             return
         self._closed = True
         self.core.close()
+
+
+def open_core(world: str, robots: Sequence[str] = ("pioneer",), *, seed: int = 0, prefix: str = "ais",
+              cmd_timeout_s: float = DEFAULT_TIMEOUT_S) -> DeviceServer:
+    """A lockstep server core on the drivers of ``robots`` in ``world``, built with ``seed``."""
+    host = open_host(list(robots), world=world, seed=seed)
+    try:
+        return DeviceServer(host, lockstep=True, prefix=prefix, cmd_timeout_s=cmd_timeout_s)
+    except BaseException:
+        host.close()
+        raise
+
+
+def client_on(core: DeviceServer, *, timeout_s: float = 5.0, where: str = "in-process server") -> "PlayerClient":
+    """A PlayerClient on ``core`` in this process; closing the client closes the core."""
+    from ais.client.player import PlayerClient, client_label, new_identity
+
+    holder: list[PlayerClient] = []
+    secret, cid = new_identity()
+    try:
+        transport = InProcessTransport(core, client_id=cid, label=client_label(),
+                                       on_bad=lambda exc: holder[0]._bad(exc), where=where)
+    except BaseException:
+        core.close()
+        raise
+    transport.secret = secret  # type: ignore[attr-defined]  # what proves cid (PlayerClient takes it)
+    try:
+        client = PlayerClient(timeout_s=timeout_s, transport=transport)
+    except BaseException:
+        transport.close()
+        raise
+    holder.append(client)
+    return client

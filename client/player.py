@@ -23,6 +23,7 @@ import logging
 import os
 import random
 import re
+import secrets
 import socket
 import sys
 import time
@@ -32,11 +33,19 @@ from typing import Any, TypeVar
 
 from pydantic import BaseModel
 
-from ais.client.errors import ControlHeld, RequestFailed, SchemaMismatch, ServerNotFound, ServerTimeout, UnknownDevice
+from ais.client.errors import (
+    ControlHeld,
+    LockstepIdle,
+    RequestFailed,
+    SchemaMismatch,
+    ServerNotFound,
+    ServerTimeout,
+    UnknownDevice,
+)
 from ais.client.transport import FrameData, Transport
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
-from ais.proto.control import ControlReq, ControlState
+from ais.proto.control import SECRET_BYTES, ControlReq, ControlState, client_id_of
 from ais.proto.sim import (
     Clock,
     InfoReq,
@@ -60,6 +69,17 @@ def client_label() -> str:
     prog = os.path.basename(sys.argv[0] or "python") or "python"
     raw = f"{prog}-{os.getpid()}@{socket.gethostname()}"
     return re.sub(r"[^A-Za-z0-9_.@\-]", "_", raw)[:80]
+
+
+def new_identity() -> tuple[str, str]:
+    """A fresh (secret, public id) for one client: the secret (hex) proves the id, its hash."""
+    secret = secrets.token_hex(SECRET_BYTES)
+    return secret, client_id_of(secret)
+
+
+def _addr(path: str) -> DeviceAddr:
+    robot, interface, index = path.split("/")
+    return DeviceAddr(robot=robot, interface=interface, index=int(index))  # type: ignore[arg-type]
 
 
 LOCKSTEP_SPIN_S = 0.002  # [s] default: how long a lockstep read() polls before a blocking wait
@@ -111,20 +131,22 @@ class PlayerClient:
         self._cmd_paths: dict[str, str] = {}  # cmd key -> device path
         self._closed = False
         self._step_id = random.SystemRandom().randrange(1, 2**31)  # distinct from other clients'
-        self._commanded: set[str] = set()  # device paths this client has sent commands to
+        self._held: dict[str, int] = {}  # device path -> server step its take_control was granted at
         self._others: dict[str, str] = {}  # of those, the ones another client held at the last read
-        self._granted: dict[str, int] = {}  # device path -> server step its take_control was granted at
+        self._grant = b""  # what the server granted this client: every command and step carries it
         if transport is None:
             from ais.client.transport_zenoh import ZenohTransport
 
+            self._secret, self.client_id = new_identity()
             endpoints = [connect] if isinstance(connect, str) else list(connect)
-            transport = ZenohTransport(endpoints, self.keys, label=client_label(), timeout_s=self.timeout_s,
-                                       spin_s=self.spin_s, on_bad=self._bad, config_file=config_file,
-                                       env_config=env_config)
+            transport = ZenohTransport(endpoints, self.keys, client_id=self.client_id, label=client_label(),
+                                       timeout_s=self.timeout_s, spin_s=self.spin_s, on_bad=self._bad,
+                                       config_file=config_file, env_config=env_config)
+        else:
+            self._secret = getattr(transport, "secret", "")  # the transport's maker made the identity
+            self.client_id = transport.client_id
         self._transport: Transport = transport
         self._where = transport.where
-        # Who this client is to the server: every command and step carries the id.
-        self.client_id = transport.client_id
         try:
             try:
                 self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
@@ -150,18 +172,10 @@ class PlayerClient:
         second process): ``world`` built with ``seed``, one robot per entry of ``robots``
         (platform names or robot .toml files). Batch work's default; the results are those of
         a lockstep aisd reached over Zenoh."""
-        from ais.client.inproc import InProcessTransport
+        from ais.client.inproc import client_on, open_core
 
-        holder: list[PlayerClient] = []
-        transport = InProcessTransport.open(world, robots, seed=seed, prefix=prefix, label=client_label(),
-                                            on_bad=lambda exc: holder[0]._bad(exc))
-        try:
-            client = cls(timeout_s=timeout_s, transport=transport)
-        except BaseException:
-            transport.close()
-            raise
-        holder.append(client)
-        return client
+        return client_on(open_core(world, robots, seed=seed, prefix=prefix), timeout_s=timeout_s,
+                         where=f"in-process server of {world}")
 
     # ---- what the transport offers --------------------------------------------------------
 
@@ -243,27 +257,53 @@ class PlayerClient:
         SchemaMismatch.
         """
         transport = self._transport
-        if self._info.mode is TimeMode.LOCKSTEP:
+        lockstep = self._info.mode is TimeMode.LOCKSTEP
+        if lockstep and self._held:
             self._step_id += 1
             pending, self._pending = self._pending, {}
-            got = transport.step(self._step_id, dict(pending.values()))
+            got = transport.step(self._step_id, dict(pending.values()), self._grant)
             clock = got.clock
             if clock.refused:
                 raise self._held_error(clock, clock.refused)
             self._adopt((got,))
-            if self._commanded:
-                self._check_control(clock)
+            self._check_control(clock)
             return
-        frames = transport.frames()
+        # Real time, or lockstep holding nothing: the frames the world makes (in lockstep, the
+        # ones its controlling client's steps make; a client holding nothing never steps it).
+        frames = [f for f in transport.frames() if not f.clock.refused]
         if not frames:
-            frames = [transport.next_frame("frame")]
+            if lockstep:
+                self._check_someone_steps()
+            frames = [self._next_stepped(transport, "frame of the controlling client's next step" if lockstep
+                                         else "frame")]
         self._adopt(frames)
-        if self._commanded:
+        if self._held:
             self._check_control(frames[-1].clock)
         # A fresh data set means every proxy has data: a device that has not published yet
         # (a real driver's first sample may come late) is waited for, bounded by timeout_s.
         if len(self._view) < len(self._wanted):
             self._wait_first_data()
+
+    @staticmethod
+    def _next_stepped(transport: Transport, what: str) -> FrameData:
+        """The next frame that is not another client's refused step."""
+        while True:
+            got = transport.next_frame(what)
+            if not got.clock.refused:
+                return got
+
+    def _check_someone_steps(self) -> None:
+        """LockstepIdle if no client holds control of this lockstep world (nothing will step it)."""
+        control = self._clock.control if self._clock is not None else self._info.control
+        if not control:
+            control = self.world_info().control  # it may have been taken since
+        if not control:
+            raise LockstepIdle(
+                f"aisd server at {self._where} runs in lockstep and no client holds control, so nothing steps"
+                " its world: a client that holds no control only sees the steps of the one that does. Take"
+                " control to step it (Position2dProxy.take_control(), or send a command: the library takes"
+                " control first)"
+            )
 
     def _wait_first_data(self) -> None:
         deadline = time.monotonic() + self.timeout_s
@@ -276,13 +316,24 @@ class PlayerClient:
             self._adopt((self._transport.next_frame("first data of every subscribed device"),))
 
     def _check_control(self, clock: Clock) -> None:
-        """Raise ControlHeld if another client holds a device this client commands."""
+        """Raise ControlHeld if another client now holds a device this client held; forget a
+        device whose control ended (the watchdog, a reset of the server), so that the next
+        command takes it again."""
         me, others = self.client_id, self._others
         others.clear()
-        for path in self._commanded:
+        lost = []
+        for path, since in self._held.items():
+            if clock.seq <= since:
+                continue  # clocks up to the grant's step still show the old holder
             holder = clock.control.get(path)
-            if holder is not None and holder != me and clock.seq > self._granted.get(path, -1):
+            if holder is None:
+                lost.append(path)
+            elif holder != me:
                 others[path] = holder
+        for path in [*lost, *others]:
+            del self._held[path]
+        if not self._held:
+            self._grant = b""
         for path, holder in others.items():
             raise self._held_error(clock, f"control of {path} is held by client {holder}; this client's"
                                           " commands to it are refused", path)
@@ -292,24 +343,40 @@ class PlayerClient:
         return ControlHeld(f"aisd server at {self._where}: {why}", device=path, holder=holder)
 
     def take_control(self, addr: DeviceAddr) -> ControlState:
-        """Take control of a commandable device; ControlHeld names the holder if it is taken."""
-        state = self.request(self.keys.req(addr, "control"), ControlReq(client=self.client_id, take=True),
-                             ControlState)
+        """Take control of a commandable device; ControlHeld names the holder if it is taken.
+
+        The reply's grant, which only this client receives, goes with every later command,
+        step and state-changing request of this client (``ais.proto.control``).
+        """
+        state = self.request(self.keys.req(addr, "control"),
+                             ControlReq(client=self.client_id, take=True, proof=self._secret), ControlState,
+                             flush=False)
         if not state.granted:
-            who = f"{state.holder_label} (client {state.holder})" if state.holder_label else f"client {state.holder}"
-            raise ControlHeld(f"aisd server at {self._where}: control of {addr} is held by {who}",
-                              device=str(addr), holder=state.holder, holder_label=state.holder_label)
-        self._commanded.add(str(addr))
+            if state.holder is not None and state.holder != self.client_id:
+                who = f"{state.holder_label} (client {state.holder})" if state.holder_label else f"client {state.holder}"
+                why = f"control of {addr} is held by {who}"
+            else:
+                why = f"control of {addr} refused: {state.why}"
+            raise ControlHeld(f"aisd server at {self._where}: {why}", device=str(addr), holder=state.holder,
+                              holder_label=state.holder_label)
+        self._grant = state.grant.encode()
         self._others.pop(str(addr), None)
-        self._granted[str(addr)] = state.seq  # clocks up to this step still show the old holder
+        self._held[str(addr)] = state.seq  # clocks up to this step still show the old holder
         return state
 
     def release_control(self, addr: DeviceAddr) -> ControlState:
         """Give up control of a device (the server stops it); other clients may then take it."""
         state = self.request(self.keys.req(addr, "control"), ControlReq(client=self.client_id, take=False),
                              ControlState)
-        self._commanded.discard(str(addr))
+        self._held.pop(str(addr), None)
+        if not self._held:
+            self._grant = b""
         return state
+
+    @property
+    def holds(self) -> list[str]:
+        """The device paths this client holds control of (as far as it knows)."""
+        return sorted(self._held)
 
     def _mismatch(self, version: int) -> SchemaMismatch:
         return SchemaMismatch(
@@ -330,7 +397,7 @@ class PlayerClient:
             if got.clock.seq == 0:
                 break
         self._view.clear()  # nothing of the old world survives a reset
-        self._granted.clear()  # step numbers start again
+        self._held = dict.fromkeys(self._held, -1)  # step numbers start again; control is kept
         self._adopt((got,))
         self._info = self.request(self.keys.sim_req("info"), InfoReq(), WorldInfo)
 
@@ -352,14 +419,17 @@ class PlayerClient:
 
     # ---- requests and world state -----------------------------------------------------
 
-    def request(self, key: str, msg: BaseModel, expect: type[M], *, timeout_s: float | None = None) -> M:
-        """Send a request to a queryable and decode its reply as ``expect``.
+    def request(self, key: str, msg: BaseModel, expect: type[M], *, timeout_s: float | None = None,
+                flush: bool = True) -> M:
+        """Send a request to a queryable (with this client's grant, if it holds one) and decode
+        its reply as ``expect``.
 
         An ``Ack`` with ok=False raises RequestFailed; no reply raises ServerTimeout.
         """
         timeout = self.timeout_s if timeout_s is None else max(0.01, timeout_s)
-        self._flush()  # commands sent before a request arrive before it
-        return self._reply(self._transport.request(key, encode(msg), timeout), expect, key)
+        if flush:
+            self._flush()  # commands sent before a request arrive before it
+        return self._reply(self._transport.request(key, encode(msg), timeout, self._grant), expect, key)
 
     def _reply(self, payload: bytes, expect: type[M], key: str) -> M:
         try:
@@ -456,20 +526,16 @@ class PlayerClient:
         Real time: now. Lockstep: held until the next read() or request, newest per key
         (Player's replace rule); the world cannot move before the next step request anyway,
         so read() sends the held commands inside it, and a request sends them on their keys
-        first. Raises ValueError if ``key`` is not a device's cmd key.
+        first. The first command to a device takes control of it (a request; ControlHeld if
+        another client holds it). Raises ValueError if ``key`` is not a device's cmd key.
         """
         path = self._cmd_path(key)
-        if path not in self._commanded:
-            self._commanded.add(path)
-        elif self._others:
-            holder = self._others.get(path)
-            if holder is not None:
-                raise ControlHeld(f"aisd server at {self._where}: control of {path} is held by client {holder}",
-                                  device=path, holder=holder)
+        if path not in self._held:
+            self.take_control(self.keys.parse_device_key(key)[0])
         if self._info.mode is TimeMode.LOCKSTEP:
             self._pending[key] = (path, payload)
         else:
-            self._transport.put_command(key, payload)
+            self._transport.put_command(key, payload, self._grant)
 
     def _cmd_path(self, key: str) -> str:
         path = self._cmd_paths.get(key)
@@ -484,17 +550,19 @@ class PlayerClient:
         if self._pending:
             pending, self._pending = self._pending, {}
             for key, (_, payload) in pending.items():
-                self._transport.put_command(key, payload)
+                self._transport.put_command(key, payload, self._grant)
 
     # ---- closing ------------------------------------------------------------------------
 
     def close(self) -> None:
-        """Send held commands, then close the transport (a Zenoh session, or the in-process
-        server with its drivers)."""
+        """Send held commands, release control (the server stops those bases), then close the
+        transport (a Zenoh session, or the in-process server with its drivers)."""
         if self._closed:
             return
         try:
             self._flush()
+            for path in list(self._held):
+                self.release_control(_addr(path))
         except Exception:
             pass  # the server may be gone already
         self._closed = True

@@ -44,15 +44,16 @@ class Transport(Protocol):
     """What PlayerClient needs from a link to one server."""
 
     keys: KeyLayout  # the server's key layout (prefix)
-    client_id: str  # who this client is to the server (commands and steps carry it)
+    client_id: str  # this client's public id (its token names it; ais.proto.control)
     where: str  # the server, for messages ("tcp/127.0.0.1:7447", "in-process W2")
     endpoints: list[str]  # what a second session would connect to (none in process)
     config_file: Any  # the Zenoh config file in use, for a recorder's session (None in process)
     session: Any  # the Zenoh session (for ais.client.bus.Bus.attach), None in process
 
-    def step(self, step_id: int, commands: dict[str, bytes | BaseModel]) -> FrameData:
+    def step(self, step_id: int, commands: dict[str, bytes | BaseModel], grant: bytes) -> FrameData:
         """Lockstep: send one step request with ``commands`` (device path -> cmd payload, or
-        the command message) and return the frame that answers it (``clock.step_id == step_id``)."""
+        the command message) carrying ``grant``, and return the frame that answers it
+        (``clock.step_id == step_id``)."""
 
     def frames(self) -> list[FrameData]:
         """Real time: the frames that arrived since the last call, oldest first (no wait)."""
@@ -64,11 +65,12 @@ class Transport(Protocol):
     def drain(self) -> None:
         """Drop every frame received so far (a reset makes them the old world's)."""
 
-    def put_command(self, key: str, payload: bytes | BaseModel) -> None:
-        """Send a command (payload or message) on a device's cmd key now."""
+    def put_command(self, key: str, payload: bytes | BaseModel, grant: bytes) -> None:
+        """Send a command (payload or message) on a device's cmd key now, carrying ``grant``."""
 
-    def request(self, key: str, payload: bytes, timeout_s: float) -> bytes:
-        """A request's reply payload; ServerTimeout if none, RequestFailed on an error reply."""
+    def request(self, key: str, payload: bytes, timeout_s: float, grant: bytes = b"") -> bytes:
+        """A request's reply payload (``grant`` attached); ServerTimeout if none, RequestFailed
+        on an error reply."""
 
     def decode_data(self, data: Any, msg_type: type[M], where: str) -> M:
         """A device's data as ``msg_type`` (DecodeError naming ``where`` if it is not one)."""

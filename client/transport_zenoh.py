@@ -55,6 +55,7 @@ class ZenohTransport:
         connect: Sequence[str],
         keys: KeyLayout,
         *,
+        client_id: str,
         label: str,
         timeout_s: float,
         spin_s: float,
@@ -87,8 +88,7 @@ class ZenohTransport:
             self.session = open_session(conf)
         except ConnectionError as exc:
             raise ServerNotFound(f"no aisd server at {self.where}: {exc}") from None
-        self.client_id = str(self.session.zid())
-        self._cid = self.client_id.encode()
+        self.client_id = client_id
         try:
             self._connect(deadline, label)
         except BaseException:
@@ -207,10 +207,10 @@ class ZenohTransport:
         finally:
             self._wait = None
 
-    def step(self, step_id: int, commands: dict[str, bytes | BaseModel]) -> FrameData:
-        """Put one StepReq (attached: this client's id) and wait for the frame answering it."""
+    def step(self, step_id: int, commands: dict[str, bytes | BaseModel], grant: bytes) -> FrameData:
+        """Put one StepReq (attached: the grant) and wait for the frame answering it."""
         wire = {path: _wire(cmd) for path, cmd in commands.items()}
-        self._step_pub.put(step_payload(step_id, wire), attachment=self._cid)
+        self._step_pub.put(step_payload(step_id, wire), attachment=grant)
         what = f"frame for step request {step_id}"
         spin = self.spin_s
         while True:
@@ -241,13 +241,13 @@ class ZenohTransport:
 
     # ---- commands and requests ----------------------------------------------------------
 
-    def put_command(self, key: str, payload: bytes | BaseModel) -> None:
-        """Put a command (attached: this client's id)."""
-        self.publisher(key, express=self.express_commands).put(_wire(payload), attachment=self._cid)
+    def put_command(self, key: str, payload: bytes | BaseModel, grant: bytes) -> None:
+        """Put a command (attached: the grant)."""
+        self.publisher(key, express=self.express_commands).put(_wire(payload), attachment=grant)
 
-    def request(self, key: str, payload: bytes, timeout_s: float) -> bytes:
-        """A get on ``key``: the first reply's payload."""
-        for reply in self.session.get(key, payload=payload, timeout=timeout_s):
+    def request(self, key: str, payload: bytes, timeout_s: float, grant: bytes = b"") -> bytes:
+        """A get on ``key`` (attached: the grant, if any): the first reply's payload."""
+        for reply in self.session.get(key, payload=payload, timeout=timeout_s, attachment=grant or None):
             if reply.ok is None:
                 raise RequestFailed(f"{key}: {reply.err.payload.to_string()}")
             return reply.ok.payload.to_bytes()

@@ -11,6 +11,7 @@ from ais.client import PlayerClient, Position2dProxy, SonarProxy
 with PlayerClient(sys.argv[1] if len(sys.argv) > 1 else "tcp/127.0.0.1:7447") as client:
     pos = Position2dProxy(client, robot="pioneer")
     sonar = SonarProxy(client, robot="pioneer")
+    pos.take_control()  # one controller per base; in lockstep the controller steps the world
     for _ in range(600):  # 60 s at the world's 0.1 s period
         client.read()  # lockstep: steps the world one period; real time: waits for it
         left, right = min(sonar.ranges[0:4]), min(sonar.ranges[4:8])

@@ -12,7 +12,7 @@ from typing import Any, TypeVar
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-SCHEMA_VERSION = 3  # 3: device host (WorldInfo without a world, task state), control ownership, reset_task
+SCHEMA_VERSION = 4  # 4: control bound to a grant (ControlReq.proof, ControlState.grant, WorldInfo.control)
 """Bumped whenever a message changes incompatibly; both sides refuse a mismatch."""
 
 _REGISTRY: dict[str, type[BaseModel]] = {}

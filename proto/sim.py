@@ -154,6 +154,10 @@ class WorldInfo(Message):
     task: TaskInfo | None = Field(description="the world's task; None without a world")
     tasks: dict[str, TaskState] = Field(default_factory=dict, description="per robot name: its task progress now")
     seq: int = Field(0, ge=0, description="the world's step now (the last Clock's seq)")
+    control: dict[str, str] = Field(
+        default_factory=dict, description="device path -> public id of the client holding control (held devices)")
+    control_labels: dict[str, str] = Field(
+        default_factory=dict, description="public id -> label of each client holding control")
 
 
 @register("sim.reset_req")
@@ -188,7 +192,9 @@ class ServerStats(Message):
     step_engine_s: float = Field(ge=0, description="[s] of which in the engine (physics, sensors, task)")
     refused_commands: dict[str, int] = Field(
         default_factory=dict, description="per device path: commands refused because another client holds control")
-    refused_steps: int = Field(0, ge=0, description="lockstep step requests refused (another client holds control)")
+    refused_steps: int = Field(0, ge=0, description="lockstep step requests refused (no holder's grant)")
+    refused_requests: int = Field(0, ge=0, description="releases and state-changing requests refused (no holder's grant)")
+    refused_takes: int = Field(0, ge=0, description="takes refused (held by another, no live token, bad proof)")
     watchdog_stops: int = Field(0, ge=0, description="times the command watchdog stopped a base")
     cmd_timeout_s: float = Field(0.0, ge=0, description="[s] the command watchdog's timeout; 0: off")
 

@@ -80,6 +80,14 @@ def _load_file(path: Path, origin: str) -> zenoh.Config:
     return conf
 
 
+# The largest message a session takes in (Zenoh reassembles fragments up to this and drops
+# larger ones; its own default is 1 GiB, which let a burst of large puts to any key grow a
+# server by what it buffered). 4 MiB holds the largest legitimate message, a frame with a
+# 1280 x 720 RGB camera image (2.8 MB), with margin; aisd serve --max-message changes it.
+DEFAULT_MAX_MESSAGE_BYTES = 4 * 1024 * 1024
+_ZENOH_MAX_MESSAGE_BYTES = 1 << 30  # zenoh's default: a file that leaves it there did not set it
+
+
 def session_config(
     *,
     mode: Literal["router", "peer", "client"],
@@ -88,8 +96,13 @@ def session_config(
     multicast: bool = False,
     config_file: str | Path | None = None,
     use_env: bool = True,
+    max_message_bytes: int | None = None,
 ) -> zenoh.Config:
-    """Build a zenoh.Config; raises ValueError naming the bad endpoint or file (see module doc)."""
+    """Build a zenoh.Config; raises ValueError naming the bad endpoint or file (see module doc).
+
+    ``max_message_bytes``: the largest message the session takes in (None: the config file's,
+    else :data:`DEFAULT_MAX_MESSAGE_BYTES`).
+    """
     path = config_file_in_use(config_file, use_env=use_env)
     if path is not None:
         origin = f" (from ${CONFIG_ENV})" if config_file is None else ""
@@ -105,6 +118,12 @@ def session_config(
     if connect is not None:
         conf.insert_json5("connect/endpoints", json.dumps(connect))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    if max_message_bytes is not None:
+        if isinstance(max_message_bytes, bool) or not isinstance(max_message_bytes, int) or max_message_bytes < 65536:
+            raise ValueError(f"--max-message {max_message_bytes!r}: a number of bytes >= 65536")
+        conf.insert_json5("transport/link/rx/max_message_size", json.dumps(max_message_bytes))
+    elif json.loads(conf.get_json("transport/link/rx/max_message_size")) == _ZENOH_MAX_MESSAGE_BYTES:
+        conf.insert_json5("transport/link/rx/max_message_size", json.dumps(DEFAULT_MAX_MESSAGE_BYTES))
     # Control loops need every sample: block rather than drop when the link is congested.
     return conf
 

@@ -1,107 +1,156 @@
-"""One controller per device: who holds control of each commandable device, and who is alive.
+"""One controller per device, bound to a grant only its holder has (``ais.proto.control``).
 
-A client (identified by the id it attaches to its commands and steps, its Zenoh session id)
-takes control of a device with its first command to it, or with a ``req/control`` request,
-and keeps it until it releases it or its liveliness token goes. Commands from anybody else
-are refused and counted per device. In lockstep only a client that holds control (or anybody,
-while nothing is held) may step the world. Everything here runs on the node's owner thread.
+A client takes control of a device with a ``req/control`` request that proves who it is: its
+secret, whose hash must be the public id of a live client token. The table answers with a
+grant (128 random bits, one per client while it holds anything), and from then on accepts the
+device's commands, the lockstep steps and the state-changing requests only with that grant as
+their attachment. Everything else is refused and counted: a forged command carrying the
+holder's public id, a command of a client that never took control, a release without the
+grant. Control ends when the holder's token goes, when it releases with its grant, or when
+the watchdog stops the base. Everything here runs on the server's owner thread.
 """
 
 from __future__ import annotations
 
-from collections import Counter, OrderedDict
+import secrets
+from collections import Counter
 from dataclasses import dataclass, field
 
 from ais.proto.common import DeviceAddr
+from ais.proto.control import SECRET_BYTES, client_id_of
 
-ANONYMOUS = b""  # a command without a client id (a plain put): obeyed only while nothing is held
-DEPARTED_KEPT = 4096  # ids of clients whose token went, remembered so a late command cannot take control
+
+@dataclass(frozen=True)
+class TakeResult:
+    """What a take came to: granted with the grant (hex), or refused with why."""
+
+    granted: bool
+    grant: str = ""
+    why: str = ""
 
 
 @dataclass
 class ControlTable:
-    """Holders of the commandable devices, the live clients and what was refused."""
+    """Holders of the commandable devices, the live clients, their grants and what was refused."""
 
-    holders: dict[DeviceAddr, bytes] = field(default_factory=dict)
-    labels: dict[bytes, str] = field(default_factory=dict)  # client id -> label of its token
+    holders: dict[DeviceAddr, str] = field(default_factory=dict)  # device -> holder's public id
+    labels: dict[str, str] = field(default_factory=dict)  # live clients: public id -> label of its token
     refused: Counter = field(default_factory=Counter)  # device path -> refused commands
     refused_steps: int = 0
-    # Clients whose token went. A client's last commands can reach the host after its token's
-    # end (PlayerClient.close() flushes a held lockstep stop on the cmd key; the token's end
-    # comes on another path): taking control for it then would hold the robot for nobody.
-    _departed: OrderedDict = field(default_factory=OrderedDict)
+    refused_requests: int = 0  # releases and state-changing requests without the holder's grant
+    refused_takes: int = 0  # takes without a live token or a valid proof, or of a held device
+    _grant_of: dict[str, bytes] = field(default_factory=dict)  # holder id -> its grant (ascii hex)
+    _holder_of: dict[bytes, str] = field(default_factory=dict)  # grant -> holder id
     _wire: dict[str, str] = field(default_factory=dict)  # device path -> holder id: what each Clock carries
 
     # ---- the clients ---------------------------------------------------------------------
 
-    def client_up(self, client: bytes, label: str) -> None:
+    def client_up(self, client: str, label: str) -> None:
         """A client's liveliness token appeared."""
         self.labels[client] = label
 
-    def client_down(self, client: bytes) -> list[DeviceAddr]:
+    def client_down(self, client: str) -> list[DeviceAddr]:
         """A client's token went: it releases everything it held (returned, to stop them)."""
         self.labels.pop(client, None)
-        self._departed[client] = None
-        while len(self._departed) > DEPARTED_KEPT:
-            self._departed.popitem(last=False)
         lost = [a for a, c in self.holders.items() if c == client]
         for a in lost:
             self._release(a)
         return lost
 
-    def describe(self, client: bytes) -> str:
-        """A holder for an error message: its label and id."""
-        cid = client.decode(errors="replace") or "an anonymous sender"
+    def describe(self, client: str | None) -> str:
+        """A holder for an error message: its label and public id."""
+        if not client:
+            return "a client that holds no grant"
         label = self.labels.get(client)
-        return f"{label} (client {cid})" if label else f"client {cid}"
+        return f"{label} (client {client})" if label else f"client {client}"
+
+    def client_of(self, grant: bytes) -> str | None:
+        """The holder a grant was issued to (None: no such grant, or not any more)."""
+        return self._holder_of.get(grant) if grant else None
 
     # ---- control ---------------------------------------------------------------------
 
-    def command_allowed(self, addr: DeviceAddr, client: bytes) -> bool:
-        """Whether ``client`` may command ``addr`` now; a first command takes control."""
+    def take(self, addr: DeviceAddr, client: str, proof: str) -> TakeResult:
+        """A take by ``client`` proving itself with ``proof``: granted if the proof hashes to
+        the id of a live client and nobody else holds ``addr``."""
+        if not proof or client_id_of(proof) != client:
+            self.refused_takes += 1
+            return TakeResult(False, why="the proof is not the secret of client " + client)
+        if client not in self.labels:
+            self.refused_takes += 1
+            return TakeResult(False, why=f"client {client} has no live liveliness token (a client must announce"
+                                         " itself before it takes control)")
         holder = self.holders.get(addr)
-        if holder is None:
-            if client in self._departed:  # a late command of a client that has gone
-                self.refused[str(addr)] += 1
-                return False
-            if client != ANONYMOUS:
-                self._take(addr, client)
-            return True
-        if holder == client:
-            return True
-        self.refused[str(addr)] += 1
-        return False
+        if holder is not None and holder != client:
+            self.refused_takes += 1
+            return TakeResult(False, why=f"control of {addr} is held by {self.describe(holder)}")
+        grant = self._grant_of.get(client)
+        if grant is None:
+            grant = secrets.token_hex(SECRET_BYTES).encode()
+            self._grant_of[client] = grant
+            self._holder_of[grant] = client
+        self.holders[addr] = client
+        self._wire[str(addr)] = client
+        return TakeResult(True, grant=grant.decode())
 
-    def step_allowed(self, client: bytes) -> bool:
-        """Whether ``client`` may step the world: it holds something, or nothing is held."""
-        if not self.holders or client in self.holders.values():
-            return True
-        self.refused_steps += 1
-        return False
-
-    def take(self, addr: DeviceAddr, client: bytes) -> bool:
-        """An explicit take: granted if nobody else holds ``addr``."""
-        holder = self.holders.get(addr)
-        if (holder is not None and holder != client) or client in self._departed:
-            return False
-        self._take(addr, client)
-        return True
-
-    def release(self, addr: DeviceAddr, client: bytes) -> bool:
-        """An explicit release: granted if ``client`` held ``addr`` (or nobody did)."""
+    def release(self, addr: DeviceAddr, grant: bytes) -> bool:
+        """A release: granted if ``grant`` is the holder's (or nobody holds ``addr``)."""
         holder = self.holders.get(addr)
         if holder is None:
             return True
-        if holder != client:
+        if self.client_of(grant) != holder:
+            self.refused_requests += 1
             return False
         self._release(addr)
         return True
 
-    def holder_of(self, addr: DeviceAddr) -> bytes | None:
-        """The client id holding ``addr``, None if nobody does."""
+    def release_device(self, addr: DeviceAddr) -> str | None:
+        """End control of ``addr`` whoever holds it (the watchdog stopped it); the holder's id."""
+        holder = self.holders.get(addr)
+        if holder is not None:
+            self._release(addr)
+        return holder
+
+    def command_allowed(self, addr: DeviceAddr, grant: bytes) -> bool:
+        """Whether a command to ``addr`` carrying ``grant`` comes from its holder (else counted)."""
+        holder = self.holders.get(addr)
+        if holder is not None and self._holder_of.get(grant) == holder:
+            return True
+        self.refused[str(addr)] += 1
+        return False
+
+    def step_allowed(self, grant: bytes) -> bool:
+        """Whether a lockstep step carrying ``grant`` comes from a client holding something."""
+        if self.client_of(grant) is not None:
+            return True
+        self.refused_steps += 1
+        return False
+
+    def may_change(self, addr: DeviceAddr | None, grant: bytes) -> str:
+        """'' if a state-changing request with ``grant`` may go ahead, else why not (counted).
+
+        A device's request (``addr``): while it is held, only its holder. A world's request
+        (``addr`` None: reset, reset_task): while anything is held, only a holder.
+        """
+        who = self.client_of(grant)
+        if addr is not None:
+            holder = self.holders.get(addr)
+            if holder is None or holder == who:
+                return ""
+            why = f"control of {addr} is held by {self.describe(holder)}"
+        else:
+            if not self.holders or who is not None:
+                return ""
+            addr0, holder = next(iter(self.holders.items()))
+            why = f"control of {addr0} is held by {self.describe(holder)}"
+        self.refused_requests += 1
+        return why + "; only the client holding control may change it (with the grant its take returned)"
+
+    def holder_of(self, addr: DeviceAddr) -> str | None:
+        """The public id holding ``addr``, None if nobody does."""
         return self.holders.get(addr)
 
-    def first_holder(self) -> tuple[DeviceAddr, bytes] | None:
+    def first_holder(self) -> tuple[DeviceAddr, str] | None:
         """Some held device and its holder (for a refused step's message)."""
         return next(iter(self.holders.items()), None)
 
@@ -110,10 +159,10 @@ class ControlTable:
         """Device path -> holder id, as every Clock carries it (kept up to date, not rebuilt)."""
         return self._wire
 
-    def _take(self, addr: DeviceAddr, client: bytes) -> None:
-        self.holders[addr] = client
-        self._wire[str(addr)] = client.decode(errors="replace")
-
     def _release(self, addr: DeviceAddr) -> None:
-        self.holders.pop(addr, None)
+        client = self.holders.pop(addr, None)
         self._wire.pop(str(addr), None)
+        if client is not None and client not in self.holders.values():  # it holds nothing now
+            grant = self._grant_of.pop(client, None)
+            if grant is not None:
+                self._holder_of.pop(grant, None)

@@ -53,6 +53,9 @@ log = logging.getLogger("ais.server")
 Handler = Callable[[bytes, str], BaseModel]
 """(request payload, full key) -> the reply message."""
 
+# Device requests that change a device's state: while it is held, only its holder's grant.
+CHANGING_REQUESTS = frozenset({"motor_power", "set_odom", "reset_odom"})
+
 
 @dataclass
 class NodeStats:
@@ -157,6 +160,8 @@ class DeviceServer:
         self.cmd_keys: dict[str, CmdTarget] = {}
         self._cmd_paths: dict[str, CmdTarget] = {}
         self.requests: dict[str, Handler] = {}  # full request key -> handler
+        # Requests that change state -> the device they change (None: the world)
+        self._guarded: dict[str, DeviceAddr | None] = {k.sim_req("reset"): None, k.sim_req("reset_task"): None}
         for addr in host.devices:
             cmd_type = host.command_type(addr)
             if cmd_type is not None:
@@ -164,6 +169,8 @@ class DeviceServer:
                 self.cmd_keys[target.key] = self._cmd_paths[str(addr)] = target
             for name, req in host.requests(addr).items():
                 self.requests[k.req(addr, name)] = self._handler(req)
+                if name in CHANGING_REQUESTS:
+                    self._guarded[k.req(addr, name)] = addr
             if cmd_type is not None:  # the host, not the driver, decides who may command
                 self.requests[k.req(addr, "control")] = self._handler(
                     Request(ControlReq, lambda r, a=addr: self._on_control(a, r)))
@@ -173,6 +180,7 @@ class DeviceServer:
         self.requests[k.sim_req("stats")] = self._on_stats
         self.requests[k.sim_req("map")] = self._on_map
         self._after_request: StepOut | None = None  # what a request asks the front-end to publish
+        self._grant = b""  # the attachment of the request being answered
 
     # ---- the clock ---------------------------------------------------------------------------
 
@@ -204,6 +212,10 @@ class DeviceServer:
         t0 = time.perf_counter()
         for addr in self.watchdog.expired():
             self.stop_base(addr, f"no valid command for {self.watchdog.timeout_s:g} s")
+            holder = self.control.release_device(addr)  # the watchdog ends control too
+            if holder is not None:
+                self.badlog.warning(f"{addr}: control of {self.control.describe(holder)} ended by the watchdog",
+                                    kind="watchdog-release")
         self.host.step()
         out = self.sample(step_id, t0)
         out.advanced = True
@@ -217,8 +229,8 @@ class DeviceServer:
 
     # ---- what clients send -------------------------------------------------------------------
 
-    def step(self, payload: bytes, client: bytes) -> StepOut | None:
-        """A lockstep StepReq from ``client``: apply its commands, advance one period.
+    def step(self, payload: bytes, grant: bytes) -> StepOut | None:
+        """A lockstep StepReq carrying ``grant``: apply its commands, advance one period.
 
         Returns the step to publish (a refused step comes back with ``refused`` set and the
         world as it was), or None if the payload is not a StepReq (counted) or this server
@@ -233,13 +245,14 @@ class DeviceServer:
         except DecodeError as exc:
             self.bad(exc)
             return None
-        return self.step_commands(req.step_id, req.commands, client)
+        return self.step_commands(req.step_id, req.commands, grant)
 
-    def step_commands(self, step_id: int, commands: dict[str, bytes | BaseModel], client: bytes) -> StepOut:
+    def step_commands(self, step_id: int, commands: dict[str, bytes | BaseModel], grant: bytes) -> StepOut:
         """A decoded step request: ``commands`` (device path -> cmd payload, or a command
-        message from a client in this process) then one period."""
-        if not self.control.step_allowed(client):
-            return self._refuse_step(step_id, client)
+        message from a client in this process) then one period. Only a client holding
+        control steps a lockstep world: a step without a holder's grant is refused."""
+        if not self.control.step_allowed(grant):
+            return self._refuse_step(step_id)
         for path, payload in commands.items():
             target = self._cmd_paths.get(path)
             if target is None:
@@ -250,22 +263,26 @@ class DeviceServer:
                     f" no such device takes commands (these do: {known})"
                 )
                 continue
-            self.command(target, payload, client)
+            self.command(target, payload, grant)
         return self._advance(step_id)
 
-    def _refuse_step(self, step_id: int, client: bytes) -> StepOut:
+    def _refuse_step(self, step_id: int) -> StepOut:
         """A refused step: a frame that says why, with no data; the world does not move."""
         held = self.control.first_holder()
-        who = self.control.describe(held[1]) if held is not None else "another client"
-        why = (f"step refused: control of {held[0] if held else 'the world'} is held by {who};"
-               " only the client holding control may step a lockstep world")
-        self.badlog.warning(f"step request from {self.control.describe(client)} refused: {why}", kind="step-refused")
+        if held is not None:
+            why = (f"step refused: control of {held[0]} is held by {self.control.describe(held[1])};"
+                   " only the client holding control may step a lockstep world")
+        else:
+            why = ("step refused: no client holds control; a lockstep world is stepped by the client that"
+                   " holds control (take it first)")
+        self.badlog.warning(f"step request without a holder's grant refused: {why}", kind="step-refused")
         host = self.host
         return StepOut(host.time_s, host.seq, step_id, {}, host.task_bodies(), self.control.wire, refused=why)
 
-    def command(self, target: CmdTarget, payload: bytes | BaseModel, client: bytes = b"") -> bool:
-        """A command for ``target`` from ``client``: validated, checked against control,
-        applied. Returns whether it was applied (a refusal is counted and logged).
+    def command(self, target: CmdTarget, payload: bytes | BaseModel, grant: bytes = b"") -> bool:
+        """A command for ``target`` carrying ``grant``: validated, checked against control
+        (only the holder's grant is accepted), applied. Returns whether it was applied (a
+        refusal is counted and logged).
 
         ``payload`` is wire bytes, or, from a client in this process, the command message
         itself (validated when it was made: only its type is checked here).
@@ -286,11 +303,11 @@ class DeviceServer:
             self.stats.bad_commands += 1
             self.badlog.warning(f"command on '{key}' refused: non-finite value in {cmd!r}")
             return False
-        if not self.control.command_allowed(addr, client):
+        if not self.control.command_allowed(addr, grant):
             holder = self.control.holder_of(addr)
             why = (f"control is held by {self.control.describe(holder)}" if holder is not None
-                   else "that client has disconnected")  # a late command of a departed client
-            self.badlog.warning(f"command on '{key}' from {self.control.describe(client)} refused: {why}",
+                   else "nobody holds control (a client takes it with req/control first)")
+            self.badlog.warning(f"command on '{key}' without the holder's grant refused: {why}",
                                 kind="control-refused")
             return False
         try:
@@ -322,22 +339,21 @@ class DeviceServer:
 
     # ---- clients arriving and leaving ---------------------------------------------------------
 
-    def client_up(self, client: bytes, label: str) -> None:
+    def client_up(self, client: str, label: str) -> None:
         """A client announced itself (its liveliness token appeared)."""
         self.control.client_up(client, label)
 
-    def client_down(self, client: bytes, label: str = "") -> None:
+    def client_down(self, client: str, label: str = "") -> None:
         """A client left (its token went): it loses control, and the bases it held stop now."""
         for addr in self.control.client_down(client):
-            self.stop_base(addr, f"its controller {label or '?'} (client {client.decode(errors='replace')})"
-                                 " disconnected")
+            self.stop_base(addr, f"its controller {label or '?'} (client {client}) disconnected")
 
     def client_event(self, up: bool, token_key: str) -> None:
         """A client token ``<prefix>/@client/<id>/<label>`` came (``up``) or went."""
         parts = token_key.split("/")
         if len(parts) < 2:
             return
-        client, label = parts[-2].encode(), parts[-1]
+        client, label = parts[-2], parts[-1]
         if up:
             self.client_up(client, label)
         else:
@@ -345,18 +361,23 @@ class DeviceServer:
 
     # ---- requests ----------------------------------------------------------------------------
 
-    def request(self, key: str, raw: bytes) -> tuple[bytes, StepOut | None]:
-        """Answer the request on ``key``: (reply payload, a step to publish before the reply).
+    def request(self, key: str, raw: bytes, grant: bytes = b"") -> tuple[bytes, StepOut | None]:
+        """Answer the request on ``key`` (``grant``: its attachment): (reply payload, a step to
+        publish before the reply).
 
         A reset publishes the rebuilt world's step-0 data before its Ack, so a client that
-        has the Ack has that frame. Every failure is an Ack(ok=False) naming it; nothing
-        raises.
+        has the Ack has that frame. A request that changes a held device (motor power,
+        odometry) or the world (reset, reset_task) while another client holds control is
+        refused. Every failure is an Ack(ok=False) naming it; nothing raises.
         """
         handler = self.requests.get(key)
         self._after_request = None
+        self._grant = grant
         try:
             if handler is None:
                 raise LookupError(f"no request '{key}' here")
+            if key in self._guarded and (why := self.control.may_change(self._guarded[key], grant)):
+                raise PermissionError(why)
             reply: BaseModel = handler(raw, key)
         except DecodeError as exc:
             self.bad(exc)
@@ -364,7 +385,7 @@ class DeviceServer:
         except Exception as exc:  # a driver's refusal goes back to the caller, not the log
             reply = Ack(ok=False, error=f"{key}: {type(exc).__name__}: {exc}")
         self.stats.queries += 1
-        out, self._after_request = self._after_request, None
+        out, self._after_request, self._grant = self._after_request, None, b""
         return encode(reply), out
 
     @staticmethod
@@ -375,25 +396,41 @@ class DeviceServer:
         return run
 
     def world_info(self) -> WorldInfo:
-        """What ``sim/req/info`` answers: the world (if any), its mode, robots, devices and task."""
-        return self.host.world_info(mode=TimeMode.LOCKSTEP if self.lockstep else TimeMode.REALTIME, speed=self.speed)
+        """What ``sim/req/info`` answers: the world (if any), its mode, robots, devices, task,
+        and who holds control (public ids and labels, never grants)."""
+        info = self.host.world_info(mode=TimeMode.LOCKSTEP if self.lockstep else TimeMode.REALTIME, speed=self.speed)
+        table = self.control
+        return info.model_copy(update={
+            "control": dict(table.wire),
+            "control_labels": {c: table.labels.get(c, "") for c in set(table.wire.values())}})
 
     def server_stats(self) -> ServerStats:
         """What ``sim/req/stats`` answers: the counters, the control table and the watchdog."""
+        table = self.control
         return ServerStats(
-            **dataclasses.asdict(self.stats), refused_commands=dict(self.control.refused),
-            refused_steps=self.control.refused_steps, watchdog_stops=self.watchdog.stops,
-            cmd_timeout_s=self.watchdog.timeout_s)
+            **dataclasses.asdict(self.stats), refused_commands=dict(table.refused),
+            refused_steps=table.refused_steps, watchdog_stops=self.watchdog.stops,
+            cmd_timeout_s=self.watchdog.timeout_s, refused_requests=table.refused_requests,
+            refused_takes=table.refused_takes)
 
     def _on_control(self, addr: DeviceAddr, req: ControlReq) -> ControlState:
-        client = req.client.encode()
-        ok = self.control.take(addr, client) if req.take else self.control.release(addr, client)
-        holder = self.control.holder_of(addr)
-        if req.take is False and ok:
-            self.stop_base(addr, "its controller released control")
+        table = self.control
+        if req.take:
+            got = table.take(addr, req.client, req.proof)
+            ok, grant, why = got.granted, got.grant, got.why
+        else:
+            ok, grant = table.release(addr, self._grant), ""
+            why = "" if ok else f"a release must carry the holder's grant; {table.describe(table.holder_of(addr))} holds it"
+            if ok:
+                self.stop_base(addr, "its controller released control")
+        if why:
+            self.badlog.warning(f"{addr}: control {'take' if req.take else 'release'} refused: {why}",
+                                kind="control-request")
+        holder = table.holder_of(addr)
         return ControlState(
-            device=str(addr), granted=ok, holder=holder.decode() if holder is not None else None,
-            holder_label=self.control.labels.get(holder, "") if holder is not None else "", seq=self.host.seq,
+            device=str(addr), granted=ok, holder=holder,
+            holder_label=table.labels.get(holder, "") if holder is not None else "", seq=self.host.seq,
+            grant=grant, why=why,
         )
 
     def _on_stats(self, raw: bytes, key: str) -> ServerStats:

@@ -278,7 +278,7 @@ class Node:
                 continue  # a key under the prefix that is not ours to serve
             kind, target = route
             if kind is _CMD:
-                att = sample.attachment  # the sender's client id (control ownership)
+                att = sample.attachment  # the holder's grant, if the sender has one
                 core.command(target, sample.payload.to_bytes(), att.to_bytes() if att is not None else b"")
             elif kind is _STEP:
                 att = sample.attachment
@@ -346,8 +346,9 @@ class Node:
     def _on_query(self, key: str, query: zenoh.Query) -> None:
         """Answer on the queryable's own key (concrete, even when the get used a wildcard)."""
         with query:  # dropping the query finalises the client's get
-            payload = query.payload
-            reply, publish = self.core.request(key, payload.to_bytes() if payload is not None else b"")
+            payload, att = query.payload, query.attachment
+            reply, publish = self.core.request(key, payload.to_bytes() if payload is not None else b"",
+                                               att.to_bytes() if att is not None else b"")
             if publish is not None:
                 self._publish(publish)
             try:

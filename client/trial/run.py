@@ -49,6 +49,17 @@ def _check_not_at_goal(info: Any, robot: str) -> None:
         )
 
 
+def _take_base(client: Any, robot: str) -> None:
+    """Take control of the robot's base (its position2d) before the trial changes anything."""
+    from ais.proto.common import Interface
+
+    rinfo = pick_robot(client.world_info(), robot)
+    base = next((d for d in rinfo.devices if d.interface is Interface.POSITION2D), None)
+    if base is None:
+        raise ValueError(f"robot {rinfo.name} has no position2d device to drive")
+    client.take_control(base)
+
+
 def run_trial(
     client: Any,
     spec: TrialSpec,
@@ -66,6 +77,9 @@ def run_trial(
     """
     seq = load_genes(spec.genes)
     reset = spec.reset_kind(bool(client.lockstep))
+    # Control first, then the reset: nobody else may step or reset the world in between
+    # (ControlHeld names another controller before anything changes).
+    _take_base(client, spec.robot)
     if reset == "world":
         client.reset(None if spec.world_seed == "keep" else spec.seed if spec.world_seed is None else spec.world_seed)
     elif reset == "task":

@@ -11,8 +11,7 @@ from ais.client import PlayerClient, Position2dProxy
 from ais.client.embedded import Embedded, open_embedded
 from ais.client.errors import RequestFailed, ServerLost
 from ais.client.experiment.runner import TrialTask, TrialWorker
-from ais.client.inproc import InProcessFault, InProcessTransport
-from ais.client.player import client_label
+from ais.client.inproc import InProcessFault, client_on
 from ais.client.trial import TrialSpec, load_genes, run_embedded_trial, run_trial
 from ais.proto.control import ControlReq
 from ais.proto.sim import WorldInfo
@@ -70,11 +69,7 @@ class _FailingAt:
 def _failing_client(world: str, n: int) -> PlayerClient:
     host = open_host(["pioneer"], world=world, seed=1)
     host.world.step = _FailingAt(host.world.step, n)  # type: ignore[union-attr, method-assign]
-    core = DeviceServer(host, lockstep=True)
-    holder: list[PlayerClient] = []
-    transport = InProcessTransport(core, label=client_label(), on_bad=lambda e: holder[0]._bad(e))
-    holder.append(PlayerClient(transport=transport))
-    return holder[0]
+    return client_on(DeviceServer(host, lockstep=True))
 
 
 def test_a_driver_fault_ends_the_trial_with_its_error_and_the_client_knows_the_server_is_gone() -> None:

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -14,7 +15,7 @@ from netutil import hosting, serving
 from worldless import Worldless
 
 from ais.client import PlayerClient, Position2dProxy
-from ais.client.errors import ControlHeld
+from ais.client.errors import ControlHeld, LockstepIdle
 from ais.server.host import DeviceHost
 
 
@@ -29,13 +30,14 @@ def test_lockstep_watchdog_counts_simulated_time() -> None:
         client.reset(0)
         pos.set_speed(0.3, 0.0)  # once: the held command goes out with the next step only
         speeds = []
-        for _ in range(40):  # 4 s of simulated time, however long it takes on this machine
-            client.read()
-            speeds.append(pos.xspeed)
+        with pytest.raises(LockstepIdle):  # the watchdog ends control too: nothing steps the world then
+            for _ in range(40):  # 4 s of simulated time, however long it takes on this machine
+                client.read()
+                speeds.append(pos.xspeed)
         assert max(speeds[:15]) > 0.2  # it drove ...
-        assert speeds[-1] == 0.0  # ... and was stopped after 2 s of simulated silence
+        assert speeds[-1] == 0.0 and 20 <= len(speeds) <= 24  # ... and was stopped after 2 s of simulated silence
         stats = client.server_stats()
-        assert stats.watchdog_stops == 1 and stats.cmd_timeout_s == 2.0
+        assert stats.watchdog_stops == 1 and stats.cmd_timeout_s == 2.0 and client.holds == []
         client.reset(0)
         for _ in range(40):  # a client that keeps commanding is never stopped
             pos.set_speed(0.3, 0.0)
@@ -74,12 +76,10 @@ def test_second_client_is_refused_and_told_who_holds_control() -> None:
             pos_a.set_speed(0.2, 0.0)
             a.read()
             a.read()
-            pos_b.set_speed(-0.2, 0.0)  # refused by the server
-            with pytest.raises(ControlHeld, match="held by client " + a.client_id) as err:
-                for _ in range(100):  # bounded: the refusal shows in the first clock after it
-                    b.read()
+            with pytest.raises(ControlHeld, match=f"held by .*client {a.client_id}") as err:
+                pos_b.set_speed(-0.2, 0.0)  # its first command asks for control: refused, naming A
             assert err.value.holder == a.client_id
-            assert b.server_stats().refused_commands == {"pioneer/position2d/0": 1}  # b's own session: after its put
+            assert b.server_stats().refused_takes == 1 and b.holds == []
             with pytest.raises(ControlHeld, match=a.client_id):
                 pos_b.set_speed(-0.2, 0.0)  # the next command says so at once too
             with pytest.raises(ControlHeld, match="held by"):
@@ -105,15 +105,22 @@ def test_lockstep_steps_only_by_the_holder() -> None:
         a, pos_a = _watch(node.endpoints[0])
         b, _ = _watch(node.endpoints[0])
         try:
+            pos_a.set_speed(0.2, 0.0)  # a takes control
             a.reset(0)
+            a.read()
+            b.read()  # the frames a's steps made so far: b takes them as they are
+            assert b.seq == a.seq
+            seq, steps = a.seq, a.server_stats().steps
+            got: list[int | None] = []
+            reader = threading.Thread(target=lambda: (b.read(), got.append(b.seq)))
+            reader.start()  # b holds nothing: its read() waits for the next step a makes
+            time.sleep(0.5)
+            assert not got and a.server_stats().steps == steps  # b moved nothing
             pos_a.set_speed(0.2, 0.0)
             a.read()
-            seq = a.seq
-            with pytest.raises(ControlHeld, match="step refused"):
-                b.read()
-            a.read()
-            assert a.seq == seq + 1  # b's refused step did not move the world
-            assert a.server_stats().refused_steps == 1
+            reader.join(timeout=10)
+            assert a.seq == seq + 1 and got == [a.seq]  # b saw a's step, as a /clock follower does
+            assert a.server_stats().refused_steps == 0
         finally:
             b.close()
             a.close()

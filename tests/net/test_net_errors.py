@@ -25,6 +25,7 @@ POS = DeviceAddr(robot="pioneer", interface=Interface.POSITION2D, index=0)
 @pytest.fixture
 def client(node):
     with PlayerClient(node.endpoints[0], timeout_s=10.0) as c:
+        c.take_control(POS)  # a lockstep world is stepped by the client holding control
         c.reset(seed=0)
         yield c
 
@@ -53,7 +54,7 @@ def test_bad_command_payloads_are_counted_and_do_not_move_the_robot(node, client
         msgpack.packb({"v": SCHEMA_VERSION, "t": "position2d.cmd", "b": {"vx": 0.3, "va": 0.0, "state": 1}}),
     ]
     for payload in bad:
-        pub.put(payload)
+        pub.put(payload, attachment=client._grant)  # the holder's own, broken: decoding refuses them
     for _ in range(5):
         client.read()
     assert node.stats.decode_errors == before_errors + len(bad)
@@ -84,7 +85,7 @@ def test_bad_commands_inside_a_step_request_are_refused_and_the_step_still_runs(
         "pioneer/sonar/0": encode(Position2dCmd(vx=0.5, va=0.0)),  # takes no commands
         "pioneer/position2d/0": b"\xff\xfe garbage",
     })
-    client.publisher(client.keys.sim_step).put(encode(req))
+    client.publisher(client.keys.sim_step).put(encode(req), attachment=client._grant)
     client.read()
     assert client.seq == seq + 2  # the bad request's step ran, then ours
     assert node.stats.bad_commands == bad + 2 and node.stats.decode_errors == errors + 1

@@ -41,6 +41,7 @@ def test_forged_frames_are_counted_once_logged_per_kind_and_reading_goes_on(lock
         try:
             with PlayerClient(node.endpoints[0], timeout_s=10.0) as client:
                 pos = Position2dProxy(client, robot="pioneer")
+                pos.take_control()  # in lockstep the holder steps the world
                 client.read()
                 first = client.seq
                 sent = 0
@@ -101,6 +102,7 @@ def test_a_clock_of_another_version_in_a_frame_is_counted_too():
         forger = open_session(session_config(mode="client", connect=[node.endpoints[0]]))
         try:
             with PlayerClient(node.endpoints[0], timeout_s=10.0) as client:
+                Position2dProxy(client, robot="pioneer").take_control()
                 clock = msgpack.unpackb(encode(Clock(time_s=1.0, seq=1)))
                 clock["v"] = 99
                 forger.put("ais/sim/frame", encode(Frame(clock=msgpack.packb(clock))))

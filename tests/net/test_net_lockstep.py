@@ -18,9 +18,13 @@ from ais.proto.ranger import RangerGeom
 from ais.proto.sim import Clock, Frame, TaskState, TimeMode
 
 
+BASE = DeviceAddr(robot="pioneer", interface=Interface.POSITION2D, index=0)
+
+
 @pytest.fixture
 def client(node):
     with PlayerClient(node.endpoints[0], timeout_s=10.0) as c:
+        c.take_control(BASE)  # a lockstep world is stepped by the client holding control
         c.reset(seed=0)
         yield c
 
@@ -176,13 +180,13 @@ def test_reset_with_seed_repeats_the_trace(client):
 
 def test_bad_request_payload_gets_a_failed_ack(node, client):
     pos_addr = DeviceAddr(robot="pioneer", interface=Interface.POSITION2D, index=0)
-    key = client.keys.req(pos_addr, "set_odom")
+    key = client.keys.req(pos_addr, "geom")  # open to anybody: no grant needed
     errors = node.stats.decode_errors
     replies = client._session.get(key, payload=b"\x00not an envelope", timeout=5.0)
     payloads = [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
     assert len(payloads) == 1
     ack = decode(payloads[0], Ack)
-    assert not ack.ok and "set_odom" in ack.error and "msgpack" in ack.error
+    assert not ack.ok and "req/geom" in ack.error and "msgpack" in ack.error
     # A well-formed message of the wrong type is refused the same way, raising RequestFailed.
     sonar_geom = client.keys.req(DeviceAddr(robot="pioneer", interface=Interface.SONAR, index=0), "geom")
     with pytest.raises(RequestFailed, match="expected message type"):
