@@ -54,11 +54,23 @@ class Request:
     handle: Callable[[Any], "BaseModel"]
 
 
+class DeviceFailed(ValueError):
+    """A command or request to a device whose link has failed; the message is the reason
+    :meth:`HostedDriver.faults` gives for it (robot, port, what happened, the retry)."""
+
+
 class HostedDriver(ABC):
     """A driver opened for its robots: devices, commands in, requests answered, data out.
 
     Methods are called from the host's one serving thread only, so a driver needs no locks
     against the host (a hardware driver's own I/O thread is its own business).
+
+    Link faults never leave a driver: ``sample``, ``sample_bodies`` and ``step`` do not raise
+    because a robot's link stalled or dropped. The devices behind it are *failed* instead:
+    :meth:`faults` names them with a reason, ``command`` and the requests that need the link
+    raise :class:`DeviceFailed` with that reason, their data is left out of ``sample`` (no
+    stale data stamped as new), and the driver reconnects on its own I/O thread; once it is
+    back, the devices leave :meth:`faults` and their data returns.
     """
 
     owns_world: bool = False
@@ -102,6 +114,19 @@ class HostedDriver(ABC):
         ``sample()`` should validate these same bodies, so the two cannot differ.
         """
         return {addr: (type(msg), dump(msg)) for addr, msg in self.sample(stamp).items()}
+
+    def faults(self) -> dict[DeviceAddr, str]:
+        """The devices failed now, each with a one-line reason naming the robot, the port and
+        what happened (``"pioneer: serial link /dev/pts/3 stalled: no SIP for 2.0 s;
+        reconnecting (attempt 3)"``); empty while everything works. Cheap: the host may call
+        it every period."""
+        return {}
+
+    def release_control(self, addr: DeviceAddr) -> None:
+        """The client that held control of ``addr`` released it (or vanished): a real base
+        stops and switches its motors off, as Player's MOTOR_POWER 0 does, so the next client
+        must enable them again. Never raises (a failed device is already stopped as far as its
+        link allows). This default does nothing: a simulated base has no motor power."""
 
     def close(self) -> None:
         """Stop the robots and release ports, threads or physics."""

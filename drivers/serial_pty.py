@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import select
+import termios
 import threading
 import time
 import tty
@@ -81,6 +82,17 @@ class TickLoop:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self.error: BaseException | None = None
+        self._hold_until = 0.0  # monotonic time until which nothing is read (a stalled line)
+
+    def hold_reads(self, seconds: float) -> None:
+        """Read nothing for ``seconds`` (the driver's bytes wait in the pty), ticking on: a
+        stalled line in front of a robot whose clock keeps running."""
+        self._hold_until = time.monotonic() + float(seconds)
+
+    @property
+    def holding(self) -> bool:
+        """Whether reads are held now."""
+        return time.monotonic() < self._hold_until
 
     def start(self) -> None:
         """Start the loop thread."""
@@ -90,7 +102,12 @@ class TickLoop:
         try:
             nxt = time.monotonic() + self.period_s
             while not self._stop.is_set():
-                data = self.port.read(nxt - time.monotonic())
+                if self.holding:
+                    if self._stop.wait(max(0.0, min(nxt, self._hold_until) - time.monotonic())):
+                        return
+                    data = b""
+                else:
+                    data = self.port.read(nxt - time.monotonic())
                 if data is None:
                     return
                 if data:
@@ -111,3 +128,17 @@ class TickLoop:
         self.port.wake()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=5.0)
+
+
+_SPEEDS = {getattr(termios, f"B{b}"): b for b in (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400)
+           if hasattr(termios, f"B{b}")}
+
+
+def line_baud(port: PtyPort) -> int | None:
+    """The baud rate the driver's side of ``port`` is set to now (what the driver's
+    tcsetattr asked for: a pty keeps it, so an emulator can refuse a mismatched rate), or
+    None if it is not a standard rate or the pty is closed."""
+    try:
+        return _SPEEDS.get(termios.tcgetattr(port._slave)[4])
+    except (termios.error, OSError):
+        return None

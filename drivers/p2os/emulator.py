@@ -15,6 +15,18 @@ command packet has arrived for ``watchdog_s``. What it does with each command:
 Motors start disabled (as after power-on): motion commands are held until ENABLE 1.
 Every packet that passes the checksum feeds the watchdog, whatever its command. A real
 robot also ramps its speed with its acceleration limits; this one takes each set-point at once.
+
+The SIPs are in the raw units of the model ``subclass`` names (``params``, from Player's
+robot_params.cc): XPOS/YPOS are 15-bit counters of DistConvFactor-mm ticks (ARIA masks them
+with 0x7fff, reedhedges/AriaCoda src/ArRobot.cpp), sonar ranges in RangeConvFactor-mm, and
+the wheel speeds are those whose ARIA yaw rate, (RVEL - LVEL) / 2 x DiffConvFactor, is the
+body's; ROTVEL [0.1 deg/s] follows CHARGE unless ``send_rotvel`` is false (older ARCOS), and
+BATTERYX10 is in 0.1 V as the battery byte.
+
+Faults for tests: :meth:`stall_link` holds the line (nothing read, no SIP sent) while the
+robot's clock and watchdog run on; the robot listens at ``host_baud`` only (a pty keeps the
+rate the driver set, :func:`~ais.drivers.serial_pty.line_baud`) and ignores bytes sent at
+another rate, as a UART at the wrong rate sees only framing errors.
 """
 
 from __future__ import annotations
@@ -34,9 +46,10 @@ from ais.drivers.p2os.packet import (
     decode_command,
     frame,
 )
-from ais.drivers.p2os.sip import FLAG_MOTORS_ON, FLAG_SONARS_ON, TH_UNIT_RAD, Sip, encode_sip, normalize_angle
+from ais.drivers.p2os.params import MODELS, RobotParams
+from ais.drivers.p2os.sip import FLAG_MOTORS_ON, FLAG_SONARS_ON, Sip, encode_sip, normalize_angle
 from ais.drivers.robot_backend import RobotBackend
-from ais.drivers.serial_pty import PtyPort, TickLoop
+from ais.drivers.serial_pty import PtyPort, TickLoop, line_baud
 
 log = logging.getLogger("ais.drivers.p2os")
 
@@ -53,6 +66,7 @@ class EmulatorStats:
     watchdog_stops: int = 0
     unknown: int = 0  # packets with an unknown command or bad argument
     hostbaud: int | None = None
+    wrong_baud_bytes: int = 0  # bytes that arrived while the line was at another rate
 
 
 class P2OSEmulator:
@@ -61,10 +75,15 @@ class P2OSEmulator:
     def __init__(self, backend: RobotBackend, *, port: PtyPort | None = None, name: str = "ais-emulated",
                  robot_class: str = "Pioneer", subclass: str = "p3dx-sh", sip_period_s: float = 0.1,
                  watchdog_s: float = 2.0, sonars_per_sip: int = 16, odom_origin_mm: tuple[int, int] = (0, 0),
-                 battery_dv: int = 125) -> None:
+                 battery_dv: int = 125, params: RobotParams | None = None, send_rotvel: bool = True,
+                 host_baud: int | None = 9600) -> None:
         self.backend = backend
         self.port = port or PtyPort()
         self.ident = (name, robot_class, subclass)
+        # An unknown subclass (to test the driver's refusal) counts as a p3dx-sh does.
+        self.params = params or MODELS.get((robot_class.lower(), subclass.lower()), MODELS["pioneer", "p3dx-sh"])
+        self.send_rotvel = bool(send_rotvel)
+        self.host_baud = host_baud
         self.sip_period_s = float(sip_period_s)
         self.watchdog_s = float(watchdog_s)
         self.sonars_per_sip = int(sonars_per_sip)
@@ -117,6 +136,10 @@ class P2OSEmulator:
         with self._lock:
             return self._lock.wait_for(pred, timeout=timeout_s)
 
+    def stall_link(self, seconds: float) -> None:
+        """Hold the line for ``seconds``: nothing is read and no SIP sent; the clock runs on."""
+        self._loop.hold_reads(seconds)
+
     def inject(self, raw: bytes) -> None:
         """Put raw bytes on the line towards the driver (tests: corrupted or cut packets)."""
         self.port.write(raw)
@@ -130,7 +153,14 @@ class P2OSEmulator:
 
     # ---- incoming bytes ---------------------------------------------------------------
 
+    def _at_wrong_rate(self) -> bool:
+        rate = line_baud(self.port)
+        return self.host_baud is not None and rate is not None and rate != self.host_baud
+
     def _on_bytes(self, data: bytes) -> None:
+        if self._at_wrong_rate():
+            self.stats.wrong_baud_bytes += len(data)
+            return
         with self._lock:
             for pkt in self.parser.feed(data):
                 self._on_packet(pkt)
@@ -185,7 +215,7 @@ class P2OSEmulator:
             left = ((raw >> 8) & 0xFF) - (256 if raw & 0x8000 else 0)
             right = (raw & 0xFF) - (256 if raw & 0x80 else 0)
             lm, rm = left * VEL2_UNIT_MMPS, right * VEL2_UNIT_MMPS
-            axle_mm = 1000.0 * self.backend.description.drive.axle_m
+            axle_mm = 2.0 / self.params.diff_conv  # the model's effective axle (DiffConvFactor)
             self._v_mmps = max(-self._max_mmps, min(self._max_mmps, 0.5 * (lm + rm)))
             self._w_degps = max(-self._max_degps, min(self._max_degps, math.degrees((rm - lm) / axle_mm)))
         elif cmd == Cmd.SETV:
@@ -241,8 +271,11 @@ class P2OSEmulator:
                 self.stats.watchdog_stops += 1
                 self._apply()
                 log.info("p2os emulator: no command for %.1f s: robot halted", self.watchdog_s)
-            if self.is_open:
-                self.port.write(frame(encode_sip(self._sip())))
+            if self.is_open and not self._loop.holding and not self._at_wrong_rate():
+                try:
+                    self.port.write(frame(encode_sip(self._sip())))
+                except OSError:  # the pty was closed under us (a test pulling the cable)
+                    return
                 self.stats.sips += 1
             self._lock.notify_all()
 
@@ -253,9 +286,10 @@ class P2OSEmulator:
         c, s = math.cos(-a0), math.sin(-a0)
         x, y = c * dx - s * dy, s * dx + c * dy
         yaw = normalize_angle(r.odom[2] - a0)
-        half_axle_mm = 500.0 * self.backend.description.drive.axle_m
-        lvel = 1000.0 * r.v_mps - r.w_radps * half_axle_mm
-        rvel = 1000.0 * r.v_mps + r.w_radps * half_axle_mm
+        p = self.params
+        # Wheel speeds whose ARIA yaw rate, (RVEL - LVEL) / 2 x DiffConvFactor, is the body's.
+        lvel = (1000.0 * r.v_mps - r.w_radps / p.diff_conv) / p.vel_conv
+        rvel = (1000.0 * r.v_mps + r.w_radps / p.diff_conv) / p.vel_conv
         sonars: list[tuple[int, int]] = []
         rng = r.ranges.get("sonar")
         if self.sonars_on and rng is not None and len(rng):
@@ -263,13 +297,15 @@ class P2OSEmulator:
             k = min(self.sonars_per_sip, n)
             idx = [(self._sonar_next + j) % n for j in range(k)]
             self._sonar_next = (self._sonar_next + k) % n
-            sonars = [(i, int(round(1000.0 * float(rng[i])))) for i in idx]
+            sonars = [(i, int(round(1000.0 * float(rng[i]) / p.range_conv_mm))) for i in idx]
+        tick = p.dist_conv_mm  # [mm] per counter tick; the counters are 15 bits (encode_sip masks)
+        th = int(round(yaw / p.angle_conv_rad))
         return Sip(
-            moving=abs(lvel) + abs(rvel) > 0.5, xpos=self.origin_mm[0] + int(round(1000.0 * x)),
-            ypos=self.origin_mm[1] + int(round(1000.0 * y)), thpos=int(round(yaw / TH_UNIT_RAD)),
-            lvel=int(round(lvel)), rvel=int(round(rvel)), battery_dv=self.battery_dv,
-            stall_bump=0x0101 if r.stall else 0, control=int(round(yaw / TH_UNIT_RAD)),
+            moving=abs(lvel) + abs(rvel) > 0.5, xpos=int(round((self.origin_mm[0] + 1000.0 * x) / tick)),
+            ypos=int(round((self.origin_mm[1] + 1000.0 * y) / tick)), thpos=th,
+            lvel=int(round(lvel)), rvel=int(round(rvel)), battery_dv=self.battery_dv, battery_x10=self.battery_dv,
+            stall_bump=0x0101 if r.stall else 0, control=th,
             flags=(FLAG_MOTORS_ON if self.motors_on else 0) | (FLAG_SONARS_ON if self.sonars_on else 0),
-            sonars=sonars,
+            sonars=sonars, rotvel=int(round(10.0 * math.degrees(r.w_radps))) if self.send_rotvel else None,
         )
 

@@ -87,8 +87,9 @@ def test_handshake_and_command_bytes_are_exactly_p2os(scripted: ScriptedRobot) -
     link.close()
     got = scripted.wait_packets(10)
     cmds = [decode_command(p) for p in got]
-    # SYNC0 SYNC1 SYNC2 OPEN PULSE ENABLE 1, ... VEL 200, RVEL -30, STOP, CLOSE
-    assert [(c.cmd, c.value) for c in cmds[:6]] == [(0, 0), (1, 0), (2, 0), (1, 0), (0, 0), (4, 1)]
+    # SYNC0 SYNC1 SYNC2 OPEN PULSE ENABLE 0 (motors off until a client asks), ... VEL 200,
+    # RVEL -30, STOP, CLOSE
+    assert [(c.cmd, c.value) for c in cmds[:6]] == [(0, 0), (1, 0), (2, 0), (1, 0), (0, 0), (4, 0)]
     tail = [(c.cmd, c.value) for c in cmds[6:] if c.cmd != Cmd.PULSE]
     assert tail == [(Cmd.VEL, 200), (Cmd.RVEL, -30), (Cmd.STOP, 0), (Cmd.CLOSE, 0)]
 
@@ -141,18 +142,22 @@ def emulated():
     emu.stop()
 
 
-def _link(emu: P2OSEmulator) -> P2OSLink:
+def _link(emu: P2OSEmulator, *, motors: bool = True, **kw) -> P2OSLink:
     d = PIONEER.drive
     link = P2OSLink(emu.path, axle_m=d.axle_m, max_speed_mps=d.max_speed_mps, max_yaw_rate_radps=d.max_yaw_rate_radps,
-                    first_sip_timeout_s=WAIT_S)  # a loaded test machine may delay the emulator's first SIP
+                    first_sip_timeout_s=WAIT_S, **kw)  # a loaded test machine may delay the emulator's first SIP
     link.connect()
+    assert not emu.motors_on  # off after connecting, whatever a client wants next
+    if motors:
+        link.set_motor_power(True)
+        assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
     return link
 
 
 def test_velocity_command_moves_the_emulated_robot_and_sips_report_it(emulated) -> None:
     emu, backend = emulated
     link = _link(emu)
-    assert link.ident.robot_class == "Pioneer" and emu.motors_on
+    assert link.ident.robot_class == "Pioneer" and link.params.subclass == "p3dx-sh"
     link.set_speed(0.3, 0.0)
     assert emu.wait_until(lambda: emu.setpoint == (0.3, 0.0), WAIT_S)
     n = link.state.sips
@@ -181,12 +186,12 @@ def test_sonar_ranges_decode_into_metres_matching_the_body(emulated) -> None:
     link.close()
 
 
-def test_odometry_wraps_around_16_bits_into_a_continuous_pose() -> None:
+def test_odometry_wraps_around_15_bits_into_a_continuous_pose() -> None:
     backend = KinematicBackend(PIONEER, start=(1.0, 2.0, 0.0), walls=[[0, 0, 8, 0], [8, 0, 8, 4], [8, 4, 0, 4], [0, 4, 0, 0]])
-    with P2OSEmulator(backend, odom_origin_mm=(65300, 0)) as emu:
+    with P2OSEmulator(backend, odom_origin_mm=(32530, 0)) as emu:
         link = _link(emu)
         link.set_speed(0.5, 0.0)
-        # 0.5 m/s: the raw XPOS passes 65535 -> 0 after 0.47 s; wait for 1.5 s of SIPs.
+        # 0.5 m/s: the raw 15-bit XPOS passes 32767 -> 0 after 0.47 s; wait for 1.5 s of SIPs.
         assert link.wait_sips(link.state.sips + 15, WAIT_S)
         link.stop()
         assert emu.wait_until(lambda: emu.setpoint == (0.0, 0.0), WAIT_S)
