@@ -61,6 +61,11 @@ def test_hosted_p2os_serves_position_and_sonar_with_no_world(emulated) -> None:
         client.read()
         assert len(sonar.ranges) == 16
         assert np.allclose(sonar.ranges, backend.read().ranges["sonar"], atol=0.0006)
+        pos.set_speed(0.3, 0.0)  # motors off after connect (Player's semantics): nothing moves
+        assert emu.wait_until(lambda: emu.stats.commands[Cmd.ENABLE] == 1, WAIT_S)  # the ENABLE 0 of connect
+        assert _read_until(client, lambda: True, 5) and emu.stats.commands[Cmd.VEL] == 0 and not emu.motors_on
+        pos.set_motor_enable(True)  # the position2d motor_power request, as aisc run sends it
+        assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
         pos.set_speed(0.3, math.radians(20))
         assert _read_until(client, lambda: pos.x > 0.25)
         assert pos.xspeed == pytest.approx(0.3, abs=0.002) and pos.yaw > 0.05
@@ -129,7 +134,7 @@ def test_nothing_answering_on_the_port_is_a_clear_error() -> None:
     finally:
         port.close()
     assert done.returncode == 2
-    assert f"no answer from a P2OS robot on {port.path} at 9600 baud" in done.stderr
+    assert f"no answer from a P2OS robot on {port.path} at 9600, 38400, 19200, 115200 or 57600 baud" in done.stderr
     assert "Traceback" not in done.stderr
 
 
@@ -138,6 +143,7 @@ def test_the_servers_command_watchdog_stops_the_robot_when_the_client_goes_silen
     host = open_host(["pioneer"], ["p2os"], driver_options={"p2os": {"device": emu.path}})
     with hosting(host) as node, PlayerClient(node.endpoints[0], timeout_s=WAIT_S) as client:
         pos = Position2dProxy(client, robot="pioneer")
+        pos.set_motor_enable(True)
         pos.set_speed(0.2, 0.0)
         assert emu.wait_until(lambda: emu.setpoint == (0.2, 0.0), WAIT_S)
         # The client keeps reading but commands nothing: after --cmd-timeout (2 s) aisd stops

@@ -126,6 +126,10 @@ def test_no_answer_names_the_port_and_baud() -> None:
         link = P2OSLink(port.path, baud=19200, sync_timeout_s=0.1, sync_tries=3)
         with pytest.raises(P2OSError, match=rf"{port.path} at 19200 baud \(3 SYNC attempts"):
             link.connect()
+        link = P2OSLink(port.path, sync_timeout_s=0.05)  # no rate given: all five, Player's order
+        with pytest.raises(P2OSError, match=rf"{port.path} at 9600, 38400, 19200, 115200 or 57600 baud"
+                                            r" \(15 SYNC attempts"):
+            link.connect()
     finally:
         port.close()
     with pytest.raises(P2OSError, match="cannot open serial port /nonexistent/ttyUSB9"):
@@ -267,3 +271,85 @@ def test_motor_power_off_holds_the_robot(emulated) -> None:
     assert link.wait_sips(link.state.sips + 3, WAIT_S)
     assert not link.state.motors_enabled and link.state.vx == 0.0
     link.close()
+
+
+def _drive_straight(emu: P2OSEmulator, link: P2OSLink, backend: KinematicBackend, v: float, sips: int) -> float:
+    x0 = link.state.x
+    t0 = backend.true_pose()[0]
+    link.set_speed(v, 0.0)
+    assert emu.wait_until(lambda: emu.setpoint == (v, 0.0), WAIT_S)
+    assert link.wait_sips(link.state.sips + sips, WAIT_S)
+    link.stop()
+    assert emu.wait_until(lambda: emu.setpoint == (0.0, 0.0), WAIT_S)
+    assert link.wait_sips(link.state.sips + 2, WAIT_S)
+    moved = backend.true_pose()[0] - t0
+    assert link.state.x - x0 == pytest.approx(moved, abs=0.003)
+    return moved
+
+
+@pytest.mark.parametrize(("subclass", "factor"), [("p3dx", 0.485), ("p3at", 0.465), ("p2dx", 0.84), ("p3dx-sh", 1.0)])
+def test_the_distance_factor_comes_from_the_model_sync2_names(subclass: str, factor: float) -> None:
+    # An older p3dx counts 0.485 mm a tick (Player robot_params.cc): read as 1 mm a tick its
+    # odometry was 2.06 times too long.
+    backend = KinematicBackend(PIONEER, start=(1.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass=subclass) as emu:
+        link = _link(emu)
+        assert link.params.dist_conv_mm == factor
+        assert _drive_straight(emu, link, backend, 0.5, 8) > 0.3
+        link.close()
+
+
+def test_sonar_ranges_use_the_models_range_factor() -> None:
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass="p2dx") as emu:  # RangeConvFactor 0.268 mm a unit
+        link = _link(emu, motors=False)
+        assert link.wait_sips(3, WAIT_S)
+        assert link.state.sonar_m == pytest.approx(backend.read().ranges["sonar"], abs=0.0003)
+        link.close()
+
+
+def test_an_unknown_model_is_refused_by_name(caplog) -> None:
+    from ais.drivers.p2os.params import UnknownModel
+
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass="p3dx-turbo") as emu:
+        link = P2OSLink(emu.path)
+        with pytest.raises(UnknownModel, match=r"names itself 'Pioneer' 'p3dx-turbo'.*drivers/p2os/params\.py"
+                                                r".*robot_params\.cc"):
+            link.connect()
+        assert not emu.motors_on
+
+
+@pytest.mark.parametrize("rotvel", [True, False], ids=["ROTVEL", "DiffConvFactor"])
+def test_the_yaw_rate_is_the_firmwares(emulated, rotvel: bool) -> None:
+    emu, _ = emulated
+    emu.send_rotvel = rotvel  # older ARCOS sends no ROTVEL: the wheel speeds and DiffConvFactor give it
+    link = _link(emu)
+    link.set_speed(0.0, math.radians(45))
+    assert emu.wait_until(lambda: emu.setpoint[1] == pytest.approx(math.radians(45)), WAIT_S)
+    assert link.wait_sips(link.state.sips + 3, WAIT_S)
+    assert link.state.va == pytest.approx(math.radians(45), rel=0.003)
+    link.close()
+
+
+def test_the_battery_reads_in_volts(emulated) -> None:
+    emu, _ = emulated  # battery_dv 125: 12.5 V
+    link = _link(emu, motors=False)
+    assert link.state.battery_v == pytest.approx(12.5)
+    link.close()
+
+
+@pytest.mark.parametrize("rate", [38400, 115200, 57600])
+def test_a_robot_at_another_rate_is_found_by_probing(rate: int, caplog) -> None:
+    import logging
+
+    caplog.set_level(logging.INFO, logger="ais.drivers.p2os")
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, host_baud=rate) as emu:
+        link = P2OSLink(emu.path, sync_timeout_s=0.2)  # no rate forced: probe
+        link.connect()
+        assert link.baud == rate and emu.stats.wrong_baud_bytes > 0
+        assert f"at {rate} baud (found by probing)" in caplog.text
+        link.close()
+        with pytest.raises(P2OSError, match=rf"{emu.path} at 9600 baud \(5 SYNC attempts"):
+            P2OSLink(emu.path, baud=9600, sync_timeout_s=0.1).connect()  # --baud forces one rate

@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from netutil import free_endpoint
 
 BIN = Path(sys.executable).parent
@@ -81,3 +82,47 @@ def test_idiotypic_trial_on_the_emulated_pioneer_through_the_p2os_driver() -> No
     # aisd's shutdown sent STOP and CLOSE to the robot; the robot never had to halt itself.
     assert "CLOSE: motors off, SIPs stopped" in emu_err, emu_err
     assert "robot halted" not in emu_err
+
+
+def test_a_drive_through_aisd_serve_across_the_counter_wrap_keeps_a_continuous_pose() -> None:
+    # The robot's 15-bit XPOS starts 0.2 m short of the wrap (32767 -> 0): the run forward crosses
+    # it, the run back crosses it again. aisd serve is a real process on the pty; the client reads
+    # every frame and checks that no step of the pose jumps.
+    import math
+
+    from ais.client import PlayerClient, Position2dProxy
+    from ais.drivers.description import resolve_robot
+    from ais.drivers.p2os.emulator import P2OSEmulator
+    from ais.drivers.robot_backend import KinematicBackend
+
+    pioneer = resolve_robot("pioneer")
+    backend = KinematicBackend(pioneer, start=(1.0, 2.0, 0.0), walls=[[0, 0, 8, 0], [8, 0, 8, 4], [8, 4, 0, 4], [0, 4, 0, 0]])
+    with P2OSEmulator(backend, odom_origin_mm=(32567, 0)) as emu:
+        endpoint = free_endpoint()
+        serve = _start("serve", "--robot", "pioneer", "--driver", "p2os", "--device", emu.path, "--listen", endpoint,
+                       stdout=subprocess.DEVNULL)
+        try:
+            lines = _wait_stderr(serve, "ready:", 120)
+            assert any("p3dx-sh" in ln for ln in lines), lines  # the log names the model
+            with PlayerClient(endpoint, timeout_s=10.0) as client:
+                pos = Position2dProxy(client, robot="pioneer")
+                pos.set_motor_enable(True)
+                xs: list[float] = []
+                for v, frames in ((0.5, 12), (0.0, 3), (-0.5, 12), (0.0, 3)):
+                    for _ in range(frames):
+                        pos.set_speed(v, 0.0)
+                        client.read()
+                        xs.append(pos.x)
+                for _ in range(5):
+                    client.read()
+                steps = [b - a for a, b in zip(xs, xs[1:])]
+                assert max(abs(s) for s in steps) < 0.1, steps  # 0.5 m/s x 0.1 s = 0.05 m a frame
+                assert max(xs) > 0.3  # crossed the wrap going forward (0.2 m ahead)
+                true_dx = backend.true_pose()[0] - 1.0
+                assert pos.x == pytest.approx(true_dx, abs=0.003) and math.isfinite(pos.yaw)
+            code, err = _stop(serve)
+            serve = None
+            assert code == 0, err
+        finally:
+            if serve is not None:
+                _stop(serve)
