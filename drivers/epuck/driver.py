@@ -12,6 +12,18 @@ Options: ``device`` (required: /dev/rfcomm0 or a USB serial port), ``baud`` (115
 ``binary`` (true: the binary fast path; false: ASCII lines), ``camera`` (``link``, or an
 index, file or URL), ``colors`` (colours file; without one the link camera uses the
 description's colour classes, which are the simulator's), ``image_every`` (5).
+
+Motors: the e-puck's steppers have no power switch over BTcom, so "off" means both wheels
+held at 0. They are off after connecting and only the position2d ``motor_power`` request
+switches them on (Player's semantics); :meth:`EpuckRobot.release_control` stops them again.
+
+Faults: no whole reply for ``stall_s`` (2 s) or a lost port fails position2d, ir and a
+link camera (:meth:`faults`; commands raise DeviceFailed; their data is left out of the
+samples). The poll thread resynchronises a link that fell out of step and reopens a lost one
+every ``retry_s``; a stop waits as the next set-point, so the first chain that gets through
+halts the wheels. The firmware has no watchdog of its own: while the link is down nothing
+can stop the robot (gctronic/e-puck-library program/BTcom/BTcom.c only changes the wheel
+speeds on a 'D' or 'S' command).
 """
 
 from __future__ import annotations
@@ -25,13 +37,13 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import Request, RobotSpec, standard_requests
+from ais.drivers.base import DeviceFailed, Request, RobotSpec, standard_requests
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.camera_source import CameraBlobs, load_colors
 from ais.drivers.description import ColorClass
 from ais.drivers.epuck import protocol as pr
 from ais.drivers.epuck.emulator import EpuckEmulator
-from ais.drivers.epuck.link import EpuckError, EpuckLink, EpuckReading
+from ais.drivers.epuck.link import EpuckError, EpuckLink, EpuckLinkLost, EpuckReading
 from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
 from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options, open_camera
 from ais.proto.blobfinder import BlobfinderData
@@ -50,8 +62,13 @@ _OPTIONS = {"device": str, "baud": int, "binary": bool, "camera": str, "colors":
 class EpuckRobot(HardwareRobot):
     """One e-puck on one serial link."""
 
-    def __init__(self, spec: RobotSpec, options: Mapping[str, Any] | None) -> None:
+    def __init__(self, spec: RobotSpec, options: Mapping[str, Any] | None,
+                 link_options: Mapping[str, Any] | None = None, *, stall_s: float = 2.0,
+                 retry_s: float = 1.0) -> None:
+        """Connect to the e-puck on ``options['device']``; ``link_options`` are EpuckLink's
+        timing keywords (tests: a shorter reply timeout)."""
         opts = check_options(DRIVER_NAME, options, _OPTIONS, ("device",))
+        self.stall_s, self.retry_s = float(stall_s), float(retry_s)
         self.name = spec.name
         self.description = d = spec.description
         self.ir = ranger_of(d, "ir")
@@ -60,10 +77,16 @@ class EpuckRobot(HardwareRobot):
         self._geoms: dict[DeviceAddr, BaseModel] = {self.pos_addr: position2d_geom(d), self.ir_addr: ranger_geom(self.ir)}
         self.image_every = max(1, int(opts.get("image_every", 5)))
         self.link = EpuckLink(opts["device"], baud=opts.get("baud", pr.BAUD), wheel_radius_m=d.drive.wheel_radius_m,
-                              axle_m=d.drive.axle_m, ir=self.ir, binary=opts.get("binary", True))
+                              axle_m=d.drive.axle_m, ir=self.ir, binary=opts.get("binary", True),
+                              **dict(link_options or {}))
         self.link.connect()
-        self._motors = True
+        self._motors = False  # until a client's motor_power request
         self.errors = 0  # polls that failed (short or missing replies)
+        self._last_good = time.monotonic()
+        self._last_error = ""
+        self._lost: str | None = None  # the port failed: reconnecting
+        self._attempt = 0
+        self._stalled = False  # the poll thread has seen the stall (and queued a stop)
         self._lock = threading.Condition()
         self._reading: EpuckReading | None = None
         self._odom_offset: Pose2d | None = None
@@ -87,7 +110,7 @@ class EpuckRobot(HardwareRobot):
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._pending: tuple[float, float] | None = None
-        self.poll_once()  # data before the host's first sample
+        self.poll_once()  # data before the host's first sample (if it fails, the thread retries)
         self._thread = threading.Thread(target=self._poll_loop, name="epuck-poll", daemon=True)
         self._thread.start()
 
@@ -108,7 +131,7 @@ class EpuckRobot(HardwareRobot):
 
     def poll_once(self, *, with_image: bool = False) -> None:
         """One poll of the robot, carrying the newest set-point if one is waiting (and the
-        camera image over the link when asked)."""
+        camera image over the link when asked). Never raises for a link fault."""
         with self._lock:
             speed, self._pending = self._pending, None
         try:
@@ -122,21 +145,76 @@ class EpuckRobot(HardwareRobot):
                 self._img_size = (img.shape[1], img.shape[0])
         except EpuckError as exc:
             self.errors += 1
-            log.warning("%s", exc)
+            self._last_error = str(exc)
             with self._lock:
                 if self._pending is None:
                     self._pending = speed  # not sent whole: send it with the next poll
+            if isinstance(exc, EpuckLinkLost):
+                self._lost = str(exc)
+                self._attempt = 0
+                log.error("%s: %s; reconnecting every %g s (the e-puck has no watchdog: it keeps its last"
+                          " wheel speeds until the link is back)", self.name, exc, self.retry_s)
+            else:
+                log.warning("%s", exc)
+            self._note_stall()
             return
         with self._lock:
             self._reading = reading
             if blobs is not None:
                 self._blobs = blobs
+            was = self._stalled
+            self._stalled = False
+            self._last_good = time.monotonic()
             self._lock.notify_all()
+        if was:
+            log.warning("%s: link on %s back (%d resynchronisations so far)", self.name, self.link.port,
+                        self.link.resyncs)
+
+    def _note_stall(self) -> None:
+        # Entering the failed state: a stop waits as the next set-point, so the first chain
+        # that gets through halts the wheels (the firmware would keep the last speeds).
+        with self._lock:
+            if self._stalled or time.monotonic() - self._last_good < self.stall_s:
+                return
+            self._stalled = True
+            self._pending = (0.0, 0.0)
+            self._lock.notify_all()
+        log.error("%s", self._fault_now())
+
+    def _fault_now(self) -> str | None:
+        """The reason the devices are failed now, or None."""
+        if self._lost is not None:
+            tail = f"; reconnecting (attempt {self._attempt})" if self._attempt else "; reconnecting"
+            return f"{self.name}: {self._lost}{tail}"
+        since = time.monotonic() - self._last_good
+        if since < self.stall_s:
+            return None
+        last = f" (last: {self._last_error})" if self._last_error else ""
+        return f"{self.name}: serial link {self.link.port} stalled: no whole reply for {self.stall_s:.1f} s{last}; resynchronising"
+
+    def _reconnect_once(self) -> None:
+        self._attempt += 1
+        try:
+            self.link.reconnect()
+        except EpuckError as exc:
+            self._last_error = str(exc)
+            if self._attempt == 1 or self._attempt % 10 == 0:
+                log.warning("%s: reconnecting to %s, attempt %d: %s", self.name, self.link.port, self._attempt, exc)
+            self._stop.wait(self.retry_s)
+            return
+        log.warning("%s: reconnected to %s after %d attempts", self.name, self.link.port, self._attempt)
+        self._lost = None
+        with self._lock:
+            self._pending = (0.0, 0.0)  # stop first: whatever it did while the link was down
+        self.poll_once()
 
     def _poll_loop(self) -> None:
         k = 0
         next_poll = time.monotonic()
         while not self._stop.is_set():
+            if self._lost is not None:
+                self._reconnect_once()
+                continue
             # A new set-point goes out at once; otherwise poll once a period.
             self._wake.wait(max(0.0, next_poll - time.monotonic()))
             self._wake.clear()
@@ -171,14 +249,28 @@ class EpuckRobot(HardwareRobot):
         """position2d takes velocity commands."""
         return Position2dCmd if addr == self.pos_addr else None
 
+    def faults(self) -> dict[DeviceAddr, str]:
+        """position2d, ir and a link camera while the link is down or out of step."""
+        reason = self._fault_now()
+        if reason is None:
+            return {}
+        devs = [self.pos_addr, self.ir_addr]
+        if self.blob_addr is not None and self.camera is None:
+            devs.append(self.blob_addr)
+        return {a: reason for a in devs}
+
     def command(self, addr: DeviceAddr, msg: BaseModel) -> None:
-        """Wheel speeds [steps/s] for the set-point; motors off holds both wheels at 0."""
+        """Wheel speeds [steps/s] for the set-point while the motors are on (a command whose
+        state is OFF, or motors off, holds both wheels at 0); DeviceFailed while the link is down."""
         if addr != self.pos_addr or not isinstance(msg, Position2dCmd):
             raise ValueError(f"{addr} takes no command")
         if not (math.isfinite(msg.vx) and math.isfinite(msg.va)):
             raise ValueError(f"{addr}: set-point ({msg.vx}, {msg.va}) must be finite")
-        self._motors = msg.state is MotorState.ON
-        self._set_pending((msg.vx, msg.va) if self._motors else (0.0, 0.0))
+        reason = self._fault_now()
+        if reason is not None:
+            raise DeviceFailed(reason)
+        on = self._motors and msg.state is MotorState.ON
+        self._set_pending((msg.vx, msg.va) if on else (0.0, 0.0))
 
     def _set_pending(self, speed: tuple[float, float]) -> None:
         # The poll thread sends it in its next chain: the host's thread never waits on the link.
@@ -187,9 +279,20 @@ class EpuckRobot(HardwareRobot):
         self._wake.set()
 
     def set_motor_power(self, on: bool) -> None:
-        """The e-puck's steppers have no power switch over the link: off stops and holds them."""
+        """The e-puck's steppers have no power switch over the link: on lets set-points through,
+        off stops and holds them (Player's MOTOR_POWER). DeviceFailed while the link is down."""
+        reason = self._fault_now()
+        if reason is not None:
+            raise DeviceFailed(reason)
         self._motors = bool(on)
         if not on:
+            self._set_pending((0.0, 0.0))
+        log.info("%s: motors %s", self.name, "on" if on else "off")
+
+    def release_control(self, addr: DeviceAddr) -> None:
+        """Stop and hold the wheels when the controlling client lets go; never raises."""
+        if addr == self.pos_addr:
+            self._motors = False
             self._set_pending((0.0, 0.0))
 
     def set_odometry(self, pose: Pose2d) -> None:
@@ -217,7 +320,11 @@ class EpuckRobot(HardwareRobot):
         s = {"time_s": stamp.time_s, "seq": stamp.seq}
         with self._lock:
             r, blobs = self._reading, list(self._blobs)
-        assert r is not None  # the constructor polled once
+        if r is None or self._fault_now() is not None:
+            out0: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+            if self.blob_addr is not None and self.camera is not None:  # its own source
+                out0[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(s))
+            return out0
         x, y, a = r.pose
         out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {
             self.pos_addr: (Position2dData, {"stamp": s, "px": x, "py": y, "pa": a, "vx": r.vx, "vy": 0.0,

@@ -7,7 +7,15 @@ backend every ``tick_s`` of wall time. The step counters count the commanded ste
 e-puck's wheels are stepper motors: there are no encoders, so a blocked robot counts on) and
 wrap as int16. -'I' sends the backend's camera image resized to ``image_px`` (the e-puck's
 default 40 x 40). An unknown binary command (whose argument length is unknown) makes the rest
-of its chain be skipped up to the 0x00 that ends it.
+of its chain be skipped up to the 0x00 that ends it. A 0 byte outside a chain is ignored, as
+BTcom.c's main loop only starts an ASCII line on ``c > 0`` (gctronic/e-puck-library
+program/BTcom/BTcom.c). -'E' answers the speeds last commanded (BTcom.c keeps ``speedl`` and
+``speedr`` as 'D' set them); the firmware has no watchdog, so the wheels keep the last speed
+whatever happens to the link.
+
+Faults for tests: :meth:`cut_next_reply` sends half of the next reply, then holds the line
+(everything it would send waits, in order) for ``stall_s``, as a Bluetooth link stalls;
+:meth:`stall_link` holds it with no reply pending.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ from __future__ import annotations
 import logging
 import struct
 import threading
+import time
 from dataclasses import dataclass, field
 
 import cv2
@@ -57,12 +66,17 @@ class EpuckEmulator:
         self._per_step_m = pr.STEP_RAD * drive.wheel_radius_m
         self.speeds = (0, 0)  # [steps/s] left, right
         self._counts = [0.0, 0.0]
+        self._t_last: float | None = None  # wall time the body and counters were advanced to
+        self.frozen = False  # tests: the robot's clock stands still (nothing moves or counts)
         self._line = bytearray()
         self._bin_active = False
         self._bin_skip = False
         self._bin_cmd: str | None = None
         self._bin_args = bytearray()
         self._cond = threading.Condition()
+        self._cut: float | None = None  # stall [s] after half of the next reply
+        self._held: bytearray | None = None  # what waits while the line is held
+        self.cuts = 0  # replies cut so far
         self._loop = TickLoop(self.port, self.tick_s, self._on_bytes, self._on_tick, "epuck-emulator")
 
     @property
@@ -78,6 +92,50 @@ class EpuckEmulator:
         self.port.write(pr.WELCOME.encode("ascii"))
         self._loop.start()
         return self
+
+    def cut_next_reply(self, stall_s: float = 0.7) -> None:
+        """Send half of the next reply, then nothing for ``stall_s``, then the rest and
+        whatever else was answered meanwhile."""
+        with self._cond:
+            self._cut = float(stall_s)
+
+    def stall_link(self, seconds: float) -> None:
+        """Hold the line both ways for ``seconds``: nothing read, everything to send waits;
+        the robot's clock runs on (its wheels keep their speeds: it has no watchdog)."""
+        with self._cond:
+            self._loop.hold_reads(float(seconds))
+            self._hold(float(seconds))
+
+    def _hold(self, seconds: float) -> None:
+        if self._held is None:
+            self._held = bytearray()
+            timer = threading.Timer(seconds, self._release)
+            timer.daemon = True
+            timer.start()
+
+    def _release(self) -> None:
+        with self._cond:
+            data, self._held = self._held, None
+            if data and not self.port.closed:
+                try:
+                    self.port.write(bytes(data))
+                except OSError:
+                    pass
+            self._cond.notify_all()
+
+    def _send(self, out: bytes) -> None:
+        if self._held is not None:
+            self._held += out
+            return
+        if self._cut is not None and len(out) > 1:
+            half = len(out) // 2
+            self.port.write(out[:half])
+            self.cuts += 1
+            self._hold(self._cut)
+            self._cut = None
+            self._held += out[half:]  # type: ignore[operator]
+            return
+        self.port.write(out)
 
     def stop(self) -> None:
         """Stop serving, halt the backend and close the pty."""
@@ -109,7 +167,7 @@ class EpuckEmulator:
             for b in data:
                 self._feed(b, out)
             if out:
-                self.port.write(bytes(out))
+                self._send(bytes(out))
             self._cond.notify_all()
 
     def _feed(self, b: int, out: bytearray) -> None:
@@ -118,6 +176,8 @@ class EpuckEmulator:
         elif b >= 0x80 and not self._line:
             self._bin_active = True
             self._feed_binary(b, out)
+        elif b == 0:
+            pass  # BTcom.c: neither c < 0 (binary) nor c > 0 (a line): nothing happens
         elif b in (0x0D, 0x0A):
             if self._line:
                 line = self._line.decode("ascii", "replace")
@@ -151,7 +211,20 @@ class EpuckEmulator:
 
     # ---- commands -----------------------------------------------------------------------
 
+    def _catch_up(self) -> None:
+        # Steppers count continuously: body and counters advance to now, not tick by tick,
+        # so counts read between ticks (and velocities measured from them) are not quantised.
+        now = time.monotonic()
+        if self._t_last is not None and not self.frozen:
+            dt = now - self._t_last
+            if dt > 0.0:
+                self.backend.advance(dt)
+                self._counts[0] += self.speeds[0] * dt
+                self._counts[1] += self.speeds[1] * dt
+        self._t_last = now
+
     def _set_speeds(self, left: int, right: int) -> None:
+        self._catch_up()  # the old speeds up to now
         self.speeds = (pr.clamp_steps(left), pr.clamp_steps(right))
         self.backend.set_wheels(self.speeds[0] * self._per_step_m, self.speeds[1] * self._per_step_m)
 
@@ -186,6 +259,7 @@ class EpuckEmulator:
         elif letter == "E" and not args:
             reply = f"e,{self.speeds[0]},{self.speeds[1]}"
         elif letter == "Q" and not args:
+            self._catch_up()
             ql, qr = self.step_counts
             reply = f"q,{ql},{qr}"
         elif letter == "S" and not args:
@@ -211,6 +285,7 @@ class EpuckEmulator:
         if letter == "E":
             return struct.pack("<hh", *self.speeds)
         if letter == "Q":
+            self._catch_up()
             return struct.pack("<hh", *self.step_counts)
         return self._image()  # "I"
 
@@ -218,8 +293,6 @@ class EpuckEmulator:
 
     def _on_tick(self) -> None:
         with self._cond:
-            self.backend.advance(self.tick_s)
-            self._counts[0] += self.speeds[0] * self.tick_s
-            self._counts[1] += self.speeds[1] * self.tick_s
+            self._catch_up()
             self.stats.ticks += 1
             self._cond.notify_all()

@@ -49,9 +49,12 @@ def test_hosted_epuck_serves_ir_position_and_link_camera(binary: str) -> None:
             assert raw[0] > 150 and raw[3] < 100  # front sees the wall, rear nothing
             assert _read_until(client, lambda: blobs.count > 0)
             assert blobs[0].color == 0xFF0000 and (blobs.width, blobs.height) == (40, 40)
+            pos.set_speed(-0.05, 0.0)  # motors off after connect: the wheels stay
+            assert _read_until(client, lambda: True, 5) and emu.speeds == (0, 0)
+            pos.set_motor_enable(True)  # the position2d motor_power request, as aisc run sends it
             pos.set_speed(-0.05, 0.0)  # back away from the wall
             assert emu.wait_until(lambda: emu.speeds[0] < 0, WAIT_S)
             assert _read_until(client, lambda: pos.x < -0.02)
-            assert pos.xspeed == pytest.approx(-0.05, abs=0.001)
+            assert _read_until(client, lambda: abs(pos.xspeed + 0.05) < 0.002)  # measured by the counters
             assert _read_until(client, lambda: ir.raw[0] < raw[0])  # further from it now
         assert emu.speeds == (0, 0)  # the host stopped the wheels at shutdown

@@ -164,13 +164,66 @@ def test_no_answer_names_the_port() -> None:
         EpuckLink("/nonexistent/rfcomm0").connect()
 
 
-def test_turning_reports_yaw_rate(emulated) -> None:
+def test_turning_reports_the_yaw_rate_the_step_counters_measure(emulated) -> None:
     emu, _ = emulated
     d = EPUCK.drive
     link = EpuckLink(emu.path, wheel_radius_m=d.wheel_radius_m, axle_m=d.axle_m, ir=IR)
     link.connect()
     link.set_speed(0.0, 2.0)
+    link.poll()
+    t0 = emu.stats.ticks
+    assert emu.wait_until(lambda: emu.stats.ticks >= t0 + 20, WAIT_S)
     r = link.poll()
-    assert r.va == pytest.approx(2.0, rel=0.01) and abs(r.vx) < 1e-9
+    assert r.va == pytest.approx(2.0, rel=0.02) and abs(r.vx) < 1e-6
     assert math.copysign(1, r.speeds[1]) == 1 and r.speeds[0] == -r.speeds[1]
+    link.close()
+
+
+def test_the_velocity_is_measured_not_the_commanded_speed_e_answers() -> None:
+    # -'E' answers the speeds last commanded (BTcom.c); with the robot's clock stopped the
+    # wheels have not turned, the counters say so, and so must the velocity.
+    with EpuckEmulator(_backend()) as emu:
+        emu.frozen = True
+        d = EPUCK.drive
+        link = EpuckLink(emu.path, wheel_radius_m=d.wheel_radius_m, axle_m=d.axle_m, ir=IR)
+        link.connect()
+        link.poll()
+        link.set_speed(0.1, 0.0)
+        r = link.poll()
+        assert r.speeds[0] > 700 and r.steps == (0, 0)
+        assert r.vx == 0.0 and r.va == 0.0
+        link.close()
+
+
+def test_a_cut_reply_is_resynchronised_and_the_log_says_so(emulated, caplog) -> None:
+    # The reproduction: a 0.7 s stall cut a reply; every later poll then read 14 bytes
+    # out of step (proximity read as step counts) until restart.
+    import logging
+
+    caplog.set_level(logging.WARNING, logger="ais.drivers.epuck")
+    emu, backend = emulated
+    d = EPUCK.drive
+    link = EpuckLink(emu.path, wheel_radius_m=d.wheel_radius_m, axle_m=d.axle_m, ir=IR, timeout_s=0.5)
+    link.connect()
+    want = np.round(backend.read().ir_raw).tolist()
+    assert link.poll().raw.tolist() == want
+    emu.cut_next_reply(0.7)
+    with pytest.raises(EpuckError, match="resynchronised"):
+        link.poll()
+    assert emu.cuts == 1 and link.resyncs == 1 and link.stale_bytes >= 12
+    assert "resynchronised with " + emu.path in caplog.text
+    for _ in range(5):  # in step again: proximity is proximity, the counters are the counters
+        r = link.poll()
+        assert r.raw.tolist() == want and r.steps == emu.step_counts
+    link.close()
+
+
+def test_a_sub_second_stall_is_waited_out_with_the_default_timeout(emulated) -> None:
+    emu, backend = emulated
+    d = EPUCK.drive
+    link = EpuckLink(emu.path, wheel_radius_m=d.wheel_radius_m, axle_m=d.axle_m, ir=IR)
+    link.connect()
+    emu.cut_next_reply(0.7)
+    assert link.poll().raw.tolist() == np.round(backend.read().ir_raw).tolist()
+    assert link.resyncs == 0 and link.short_replies == 0
     link.close()
