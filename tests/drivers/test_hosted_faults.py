@@ -1,0 +1,55 @@
+"""One aisd hosting a Pioneer (p2os) and an e-puck (epuck), each on its own pty, with real
+Zenoh on loopback: the Pioneer's line stalls for 5 s. The server keeps serving, the e-puck keeps
+driving and reporting, a request to the failed Pioneer is refused with the driver's reason,
+and the Pioneer is back by itself when the line carries again."""
+
+from __future__ import annotations
+
+import pytest
+from netutil import hosting
+
+from ais.client import PlayerClient, Position2dProxy
+from ais.drivers.description import resolve_robot
+from ais.drivers.epuck.emulator import EpuckEmulator
+from ais.drivers.p2os.emulator import P2OSEmulator
+from ais.drivers.robot_backend import KinematicBackend, box_walls
+from ais.server.hosting import open_host
+
+WAIT_S = 10.0
+
+
+def _read_until(client: PlayerClient, pred, periods: int = 100) -> bool:
+    for _ in range(periods):
+        client.read()
+        if pred():
+            return True
+    return False
+
+
+def test_a_stalled_pioneer_leaves_the_server_and_the_epuck_working() -> None:
+    pb = KinematicBackend(resolve_robot("pioneer"), start=(2.0, 2.0, 0.0))
+    eb = KinematicBackend(resolve_robot("epuck"), walls=box_walls(3.0, 3.0), start=(0.5, 1.5, 0.0))
+    with P2OSEmulator(pb) as pemu, EpuckEmulator(eb) as eemu:
+        host = open_host(["pioneer", "epuck"], ["p2os", "epuck"],
+                         driver_options={"p2os": {"device": pemu.path}, "epuck": {"device": eemu.path}})
+        p2os = next(d for d in host.drivers if d.robots[0].name == "pioneer")
+        with hosting(host) as node, PlayerClient(node.endpoints[0], timeout_s=WAIT_S) as client:
+            pio = Position2dProxy(client, robot="pioneer")
+            epk = Position2dProxy(client, robot="epuck")
+            pio.set_motor_enable(True)
+            epk.set_motor_enable(True)
+            pemu.stall_link(5.0)
+            assert _read_until(client, lambda: p2os.faults() != {})
+            with pytest.raises(Exception, match=r"DeviceFailed: pioneer: serial link .* stalled: no SIP for 2\.0 s"):
+                pio.set_motor_enable(True)
+            bad = client.server_stats().bad_commands
+            pio.set_speed(0.1, 0.0)  # refused by the driver, counted by the server
+            x0 = epk.x
+            epk.set_speed(0.05, 0.0)
+            assert _read_until(client, lambda: epk.x > x0 + 0.02)  # the e-puck drives on meanwhile
+            assert client.server_stats().bad_commands >= bad + 1
+            # The line carries again: the Pioneer is back without a restart.
+            assert _read_until(client, lambda: p2os.faults() == {}, 200)
+            pio.set_speed(0.2, 0.0)
+            assert pemu.wait_until(lambda: pemu.setpoint == (0.2, 0.0), WAIT_S)
+            assert _read_until(client, lambda: pio.xspeed > 0.15)
