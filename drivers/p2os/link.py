@@ -155,6 +155,7 @@ class P2OSLink:
         log.info("p2os: model %s: DistConvFactor %g mm/tick, DiffConvFactor %g, RangeConvFactor %g mm,"
                  " AngleConvFactor %g rad (Player robot_params.cc)", p.subclass, p.dist_conv_mm, p.diff_conv,
                  p.range_conv_mm, p.angle_conv_rad)
+        log.info("p2os: battery %.1f V at connect", self._battery_v)
         self._io = threading.Thread(target=self._io_loop, name="p2os-io", daemon=True)
         self._io.start()
         return self.ident

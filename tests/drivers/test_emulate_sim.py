@@ -54,6 +54,7 @@ def test_p2os_emulator_drives_the_simulated_pioneer_in_w3() -> None:
         link = P2OSLink(emu.path, axle_m=d.axle_m, max_speed_mps=d.max_speed_mps,
                         max_yaw_rate_radps=d.max_yaw_rate_radps)
         link.connect()
+        link.set_motor_power(True)  # off after connect, as on the real robot
         assert link.wait_sips(3, WAIT_S)
         sim = backend.read()
         # The simulator's sonar (noisy, 1 cm + 1 %) reaches the driver in mm, a SIP or two later.
