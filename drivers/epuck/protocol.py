@@ -16,6 +16,12 @@ and the chain ends with 0x00; numbers are int16 little-endian. -'D' takes l, r (
 and answers nothing; -'N' answers 16 bytes (8 readings), -'E' and -'Q' 4 bytes, -'I' the
 image: mode (1 = RGB565), width, height, then width x height pixels of 2 bytes, high byte
 first (RRRRRGGG GGGBBBBB), row by row.
+
+Source: gctronic/e-puck-library program/BTcom/BTcom.c: ``e_init_uart1()`` "115200"; the
+binary branch ``if (c<0)`` dispatching on ``-c`` until a 0, its answers sent once the chain
+ends; case 'D' reading two little-endian int16; case 'E' answering the commanded
+``speedl``/``speedr``; case 'Q' answering ``e_get_steps_left/right()``; the ASCII branch
+``else if (c>0)`` upper-casing the letter; the camera defaults (RGB_565_MODE, 40 x 40).
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ HEADER = b"\xfa\xfb"
 MAX_COUNT = 200  # ARCOS packets hold at most 200 bytes after the count byte
 MIN_COUNT = 3  # one data byte and the checksum
 
+# Argument types: playerproject/player server/drivers/mixed/p2os/p2os.h (ARGINT, ARGNINT, ARGSTR).
 ARG_INT = 0x3B  # positive (or zero) integer argument follows
 ARG_NINT = 0x1B  # negative integer: its magnitude follows
 ARG_STR = 0x2B  # string argument: length byte, then characters
@@ -30,7 +31,9 @@ INT16_MAX = 0x7FFF
 
 
 class Cmd(IntEnum):
-    """Client command numbers (ARCOS), as FACTS.md and the Pioneer manual list them."""
+    """Client command numbers (ARCOS): playerproject/player server/drivers/mixed/p2os/p2os.h
+    (``#define SYNC0 0`` .. ``VEL2 32``) and, for SETRV and HOSTBAUD, reedhedges/AriaCoda
+    include/Aria/ArCommands.h."""
 
     SYNC0 = 0
     PULSE = 0  # same number as SYNC0: after the handshake a 0 is the keep-alive
@@ -50,12 +53,14 @@ class Cmd(IntEnum):
     HOSTBAUD = 50  # 0 = 9600, 1 = 19200, 2 = 38400, 3 = 57600, 4 = 115200
 
 
-HOSTBAUD_RATES = (9600, 19200, 38400, 57600, 115200)
-VEL2_UNIT_MMPS = 20  # one VEL2 step is 20 mm/s per wheel
+HOSTBAUD_RATES = (9600, 19200, 38400, 57600, 115200)  # ArCommands.h HOSTBAUD: 0=9600 .. 4=115200
+VEL2_UNIT_MMPS = 20  # one VEL2 step is 20 mm/s per wheel (Vel2Divisor 20 in Player's robot_params.cc)
 
 
 def checksum(data: bytes | bytearray | memoryview) -> int:
-    """The P2OS checksum of a packet's data bytes (count and header excluded)."""
+    """The P2OS checksum of a packet's data bytes (count and header excluded): big-endian
+    16-bit words summed, an odd last byte XORed in (playerproject/player
+    server/drivers/mixed/p2os/packet.cc, ``P2OSPacket::CalcChkSum``)."""
     c = 0
     n = len(data)
     for i in range(0, n - 1, 2):

@@ -132,3 +132,24 @@ def test_a_closed_pty_fails_the_devices_and_a_robot_back_under_the_same_name_is_
         for e in (first, second):
             if e is not None:
                 e.stop()
+
+
+def test_motors_only_through_the_motor_power_request_and_held_on_release() -> None:
+    from ais.proto.position2d import MotorPowerReq, MotorState
+
+    with EpuckEmulator(_backend()) as emu:
+        robot = _robot(emu.path)
+        try:
+            robot.command(robot.pos_addr, Position2dCmd(vx=0.05, va=0.0))
+            time.sleep(0.5)
+            assert emu.speeds == (0, 0)
+            robot.requests(robot.pos_addr)["motor_power"].handle(MotorPowerReq(state=MotorState.ON))
+            robot.command(robot.pos_addr, Position2dCmd(vx=0.05, va=0.0))
+            assert emu.wait_until(lambda: emu.speeds[0] > 300, WAIT_S)
+            robot.release_control(robot.pos_addr)
+            assert emu.wait_until(lambda: emu.speeds == (0, 0), WAIT_S)
+            robot.command(robot.pos_addr, Position2dCmd(vx=0.05, va=0.0))
+            time.sleep(0.5)
+            assert emu.speeds == (0, 0)
+        finally:
+            robot.close()

@@ -172,3 +172,26 @@ def test_a_closed_pty_fails_the_devices_and_close_still_returns() -> None:
         t0 = time.monotonic()
         robot.close()
         assert time.monotonic() - t0 < 6.0
+
+
+def test_motors_only_through_the_motor_power_request_and_off_on_release() -> None:
+    # Player's semantics (p2os.cc: MOTOR_POWER -> ToggleMotorPower): off after connect, on by
+    # the request, and the host switches them off when the controlling client lets go.
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend) as emu:
+        robot = _robot(emu.path)
+        try:
+            assert emu.wait_until(lambda: emu.stats.commands[Cmd.ENABLE] == 1, WAIT_S) and not emu.motors_on
+            robot.command(robot.pos_addr, Position2dCmd(vx=0.2, va=0.0))  # state ON, but the motors are off
+            assert robot.link.wait_sips(robot.link.state.sips + 3, WAIT_S)
+            assert emu.stats.commands[Cmd.VEL] == 0 and emu.setpoint == (0.0, 0.0)
+            robot.requests(robot.pos_addr)["motor_power"].handle(MotorPowerReq(state=MotorState.ON))
+            assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
+            _drive(robot, emu, 0.2)
+            robot.release_control(robot.pos_addr)
+            assert emu.wait_until(lambda: not emu.motors_on and emu.stats.commands[Cmd.STOP] >= 1, WAIT_S)
+            robot.command(robot.pos_addr, Position2dCmd(vx=0.2, va=0.0))  # the next client must enable first
+            assert robot.link.wait_sips(robot.link.state.sips + 3, WAIT_S)
+            assert emu.stats.commands[Cmd.VEL] == 1 and emu.setpoint == (0.0, 0.0)
+        finally:
+            robot.close()

@@ -1,4 +1,4 @@
-"""P2OS framing: the checksum vectors of FACTS.md, command encoding, and the streaming parser
+"""P2OS framing: checksum vectors (Player's packet.cc CalcChkSum, worked by hand), command encoding, and the streaming parser
 resynchronising after corrupted, truncated and garbage bytes."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from ais.drivers.p2os.packet import (
     frame,
 )
 
-VECTORS = [  # FACTS.md, "Real robots"
+VECTORS = [  # header FA FB, count, data, checksum high byte first (p2os packet.cc)
     ((Cmd.SYNC0, None), "FA FB 03 00 00 00"),
     ((Cmd.SYNC1, None), "FA FB 03 01 00 01"),
     ((Cmd.SYNC2, None), "FA FB 03 02 00 02"),
