@@ -107,16 +107,23 @@ def test_a_drive_through_aisd_serve_across_the_counter_wrap_keeps_a_continuous_p
             with PlayerClient(endpoint, timeout_s=10.0) as client:
                 pos = Position2dProxy(client, robot="pioneer")
                 pos.set_motor_enable(True)
-                xs: list[float] = []
+                runs: list[list[float]] = []
                 for v, frames in ((0.5, 12), (0.0, 3), (-0.5, 12), (0.0, 3)):
+                    runs.append([])
                     for _ in range(frames):
                         pos.set_speed(v, 0.0)
                         client.read()
-                        xs.append(pos.x)
+                        runs[-1].append(pos.x)
                 for _ in range(5):
                     client.read()
+                xs = [x for r in runs for x in r]
                 steps = [b - a for a, b in zip(xs, xs[1:])]
-                assert max(abs(s) for s in steps) < 0.1, steps  # 0.5 m/s x 0.1 s = 0.05 m a frame
+                # A frame may be late on a loaded machine (several SIPs between reads), but a
+                # wrong unwrap jumps by 32.768 m: no step may come near that, and each run is
+                # monotonic in the direction driven.
+                assert max(abs(s) for s in steps) < 0.5, steps
+                assert all(b >= a - 1e-9 for a, b in zip(runs[0], runs[0][1:])), runs[0]
+                assert all(b <= a + 1e-9 for a, b in zip(runs[2], runs[2][1:])), runs[2]
                 assert max(xs) > 0.3  # crossed the wrap going forward (0.2 m ahead)
                 true_dx = backend.true_pose()[0] - 1.0
                 assert pos.x == pytest.approx(true_dx, abs=0.003) and math.isfinite(pos.yaw)
