@@ -50,3 +50,13 @@ class ControlHeld(ClientError):
 class LockstepIdle(ClientError):
     """A lockstep world that nobody steps: this client holds no control, and no other client
     does, so no frame will come. Take control (a command, or ``take_control``) to step it."""
+
+
+class DeviceFault(ClientError):
+    """A device this client reads or commands is failed on the server (its robot's link
+    stalled or dropped; the driver is reconnecting): ``faults`` maps device path -> reason.
+    Reading again later returns once the link is back."""
+
+    def __init__(self, message: str, *, faults: dict[str, str]) -> None:
+        super().__init__(message)
+        self.faults = faults

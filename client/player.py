@@ -35,6 +35,7 @@ from pydantic import BaseModel
 
 from ais.client.errors import (
     ControlHeld,
+    DeviceFault,
     LockstepIdle,
     RequestFailed,
     SchemaMismatch,
@@ -267,6 +268,7 @@ class PlayerClient:
                 raise self._held_error(clock, clock.refused)
             self._adopt((got,))
             self._check_control(clock)
+            self._check_faults(clock)
             return
         # Real time, or lockstep holding nothing: the frames the world makes (in lockstep, the
         # ones its controlling client's steps make; a client holding nothing never steps it).
@@ -279,10 +281,20 @@ class PlayerClient:
         self._adopt(frames)
         if self._held:
             self._check_control(frames[-1].clock)
+        self._check_faults(frames[-1].clock)
         # A fresh data set means every proxy has data: a device that has not published yet
         # (a real driver's first sample may come late) is waited for, bounded by timeout_s.
         if len(self._view) < len(self._wanted):
             self._wait_first_data()
+
+    def _check_faults(self, clock: Clock) -> None:
+        """DeviceFault if a device this client reads or holds is failed on the server."""
+        if not clock.faults:
+            return
+        mine = {p: why for p, why in clock.faults.items() if p in self._wanted or p in self._held}
+        if mine:
+            raise DeviceFault(f"aisd server at {self._where}: " + "; ".join(f"{p} failed: {why}" for p, why in
+                                                                          sorted(mine.items())), faults=mine)
 
     @staticmethod
     def _next_stepped(transport: Transport, what: str) -> FrameData:

@@ -55,6 +55,9 @@ class Clock(Message):
         default_factory=dict, description="device path -> client id of the client holding control (held devices only)")
     refused: str = Field(
         "", description="non-empty: the step request ``step_id`` was refused (why); the world did not advance")
+    faults: dict[str, str] = Field(
+        default_factory=dict,
+        description="device path -> why it is failed now (its link stalled or dropped; its data is left out)")
 
 
 @register("sim.step", binary=True)
@@ -96,11 +99,12 @@ def frame_payload(clock: bytes, data: dict[str, bytes]) -> bytes:
 
 
 def clock_payload(
-    time_s: float, seq: int, step_id: int, tasks: dict[str, Body], control: dict[str, str], refused: str = ""
+    time_s: float, seq: int, step_id: int, tasks: dict[str, Body], control: dict[str, str], refused: str = "",
+    faults: dict[str, str] | None = None,
 ) -> bytes:
     """``encode(Clock(...))`` from TaskState bodies, without the model round trip (once a step)."""
     return pack(Clock, {"time_s": time_s, "seq": seq, "step_id": step_id, "tasks": tasks, "control": control,
-                        "refused": refused})
+                        "refused": refused, "faults": faults or {}})
 
 
 def step_payload(step_id: int, commands: dict[str, bytes]) -> bytes:
@@ -158,6 +162,8 @@ class WorldInfo(Message):
         default_factory=dict, description="device path -> public id of the client holding control (held devices)")
     control_labels: dict[str, str] = Field(
         default_factory=dict, description="public id -> label of each client holding control")
+    faults: dict[str, str] = Field(
+        default_factory=dict, description="device path -> why it is failed now (a link that stalled or dropped)")
 
 
 @register("sim.reset_req")

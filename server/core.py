@@ -95,15 +95,17 @@ class StepOut:
     control: dict[str, str]
     refused: str = ""  # non-empty: the step request was refused (why); nothing moved
     advanced: bool = False  # the world stepped (not a sample at open or after a reset)
+    faults: dict[str, str] = dataclasses.field(default_factory=dict)  # device path -> why it is failed
 
     def clock_body(self) -> Body:
         """The Clock body of this step (a copy of the control map: the table changes later)."""
         return {"time_s": self.time_s, "seq": self.seq, "step_id": self.step_id, "tasks": self.tasks,
-                "control": dict(self.control), "refused": self.refused}
+                "control": dict(self.control), "refused": self.refused, "faults": self.faults}
 
     def clock(self) -> bytes:
         """The Clock payload of this step."""
-        return clock_payload(self.time_s, self.seq, self.step_id, self.tasks, self.control, self.refused)
+        return clock_payload(self.time_s, self.seq, self.step_id, self.tasks, self.control, self.refused,
+                             self.faults)
 
     def payloads(self) -> tuple[dict[DeviceAddr, bytes], bytes, bytes]:
         """(data payload per device, clock payload, frame payload): what a Zenoh front-end puts."""
@@ -203,10 +205,10 @@ class DeviceServer:
     def sample(self, step_id: int = 0, t0: float | None = None) -> StepOut:
         """Every device's data now, as a step to publish (the world does not move)."""
         host = self.host
-        bodies, tasks = host.sample_bodies(), host.task_bodies()
+        bodies, tasks, faults = host.sample_bodies(), host.task_bodies(), host.faults()
         if t0 is not None:
             self.stats.step_engine_s += time.perf_counter() - t0
-        return StepOut(host.time_s, host.seq, step_id, bodies, tasks, self.control.wire)
+        return StepOut(host.time_s, host.seq, step_id, bodies, tasks, self.control.wire, faults=faults)
 
     def _advance(self, step_id: int) -> StepOut:
         t0 = time.perf_counter()
@@ -214,6 +216,7 @@ class DeviceServer:
             self.stop_base(addr, f"no valid command for {self.watchdog.timeout_s:g} s")
             holder = self.control.release_device(addr)  # the watchdog ends control too
             if holder is not None:
+                self.host.release_control(addr)
                 self.badlog.warning(f"{addr}: control of {self.control.describe(holder)} ended by the watchdog",
                                     kind="watchdog-release")
         self.host.step()
@@ -347,6 +350,7 @@ class DeviceServer:
         """A client left (its token went): it loses control, and the bases it held stop now."""
         for addr in self.control.client_down(client):
             self.stop_base(addr, f"its controller {label or '?'} (client {client}) disconnected")
+            self.host.release_control(addr)  # a real base's motors go off
 
     def client_event(self, up: bool, token_key: str) -> None:
         """A client token ``<prefix>/@client/<id>/<label>`` came (``up``) or went."""
@@ -402,7 +406,8 @@ class DeviceServer:
         table = self.control
         return info.model_copy(update={
             "control": dict(table.wire),
-            "control_labels": {c: table.labels.get(c, "") for c in set(table.wire.values())}})
+            "control_labels": {c: table.labels.get(c, "") for c in set(table.wire.values())},
+            "faults": self.host.faults()})
 
     def server_stats(self) -> ServerStats:
         """What ``sim/req/stats`` answers: the counters, the control table and the watchdog."""
@@ -419,10 +424,12 @@ class DeviceServer:
             got = table.take(addr, req.client, req.proof)
             ok, grant, why = got.granted, got.grant, got.why
         else:
+            held = table.holder_of(addr) is not None
             ok, grant = table.release(addr, self._grant), ""
             why = "" if ok else f"a release must carry the holder's grant; {table.describe(table.holder_of(addr))} holds it"
-            if ok:
+            if ok and held:
                 self.stop_base(addr, "its controller released control")
+                self.host.release_control(addr)  # a real base's motors go off
         if why:
             self.badlog.warning(f"{addr}: control {'take' if req.take else 'release'} refused: {why}",
                                 kind="control-request")

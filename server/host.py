@@ -75,6 +75,27 @@ class DeviceHost:
         """What ``addr`` answers under its ``req/`` keys."""
         return self._owner[addr].requests(addr)
 
+    def faults(self) -> dict[str, str]:
+        """Device path -> why it is failed now (a link that stalled or dropped), every driver's."""
+        if self._one is not None:
+            got = self._one.faults()
+            return {str(a): why for a, why in got.items()} if got else {}
+        out: dict[str, str] = {}
+        for drv in self.drivers:
+            for a, why in drv.faults().items():
+                out[str(a)] = why
+        return out
+
+    def release_control(self, addr: DeviceAddr) -> None:
+        """The controlling client let ``addr`` go: its driver stops it and switches its motors
+        off (a real base; a simulated one has none). A failing driver is logged, not raised."""
+        drv = self._owner.get(addr)
+        if drv is not None:
+            try:
+                drv.release_control(addr)
+            except Exception as exc:
+                log.warning("releasing %s: %s", addr, exc)
+
     def stop_all(self) -> None:
         """Stop every base (shutdown); a failing driver does not keep the others moving."""
         for addr, drv in self._owner.items():

@@ -87,8 +87,9 @@ def test_handshake_and_command_bytes_are_exactly_p2os(scripted: ScriptedRobot) -
     link.close()
     got = scripted.wait_packets(10)
     cmds = [decode_command(p) for p in got]
-    # SYNC0 SYNC1 SYNC2 OPEN PULSE ENABLE 1, ... VEL 200, RVEL -30, STOP, CLOSE
-    assert [(c.cmd, c.value) for c in cmds[:6]] == [(0, 0), (1, 0), (2, 0), (1, 0), (0, 0), (4, 1)]
+    # SYNC0 SYNC1 SYNC2 OPEN PULSE ENABLE 0 (motors off until a client asks), ... VEL 200,
+    # RVEL -30, STOP, CLOSE
+    assert [(c.cmd, c.value) for c in cmds[:6]] == [(0, 0), (1, 0), (2, 0), (1, 0), (0, 0), (4, 0)]
     tail = [(c.cmd, c.value) for c in cmds[6:] if c.cmd != Cmd.PULSE]
     assert tail == [(Cmd.VEL, 200), (Cmd.RVEL, -30), (Cmd.STOP, 0), (Cmd.CLOSE, 0)]
 
@@ -125,6 +126,10 @@ def test_no_answer_names_the_port_and_baud() -> None:
         link = P2OSLink(port.path, baud=19200, sync_timeout_s=0.1, sync_tries=3)
         with pytest.raises(P2OSError, match=rf"{port.path} at 19200 baud \(3 SYNC attempts"):
             link.connect()
+        link = P2OSLink(port.path, sync_timeout_s=0.05)  # no rate given: all five, Player's order
+        with pytest.raises(P2OSError, match=rf"{port.path} at 9600, 38400, 19200, 115200 or 57600 baud"
+                                            r" \(15 SYNC attempts"):
+            link.connect()
     finally:
         port.close()
     with pytest.raises(P2OSError, match="cannot open serial port /nonexistent/ttyUSB9"):
@@ -141,18 +146,22 @@ def emulated():
     emu.stop()
 
 
-def _link(emu: P2OSEmulator) -> P2OSLink:
+def _link(emu: P2OSEmulator, *, motors: bool = True, **kw) -> P2OSLink:
     d = PIONEER.drive
     link = P2OSLink(emu.path, axle_m=d.axle_m, max_speed_mps=d.max_speed_mps, max_yaw_rate_radps=d.max_yaw_rate_radps,
-                    first_sip_timeout_s=WAIT_S)  # a loaded test machine may delay the emulator's first SIP
+                    first_sip_timeout_s=WAIT_S, **kw)  # a loaded test machine may delay the emulator's first SIP
     link.connect()
+    assert not emu.motors_on  # off after connecting, whatever a client wants next
+    if motors:
+        link.set_motor_power(True)
+        assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
     return link
 
 
 def test_velocity_command_moves_the_emulated_robot_and_sips_report_it(emulated) -> None:
     emu, backend = emulated
     link = _link(emu)
-    assert link.ident.robot_class == "Pioneer" and emu.motors_on
+    assert link.ident.robot_class == "Pioneer" and link.params.subclass == "p3dx-sh"
     link.set_speed(0.3, 0.0)
     assert emu.wait_until(lambda: emu.setpoint == (0.3, 0.0), WAIT_S)
     n = link.state.sips
@@ -181,12 +190,12 @@ def test_sonar_ranges_decode_into_metres_matching_the_body(emulated) -> None:
     link.close()
 
 
-def test_odometry_wraps_around_16_bits_into_a_continuous_pose() -> None:
+def test_odometry_wraps_around_15_bits_into_a_continuous_pose() -> None:
     backend = KinematicBackend(PIONEER, start=(1.0, 2.0, 0.0), walls=[[0, 0, 8, 0], [8, 0, 8, 4], [8, 4, 0, 4], [0, 4, 0, 0]])
-    with P2OSEmulator(backend, odom_origin_mm=(65300, 0)) as emu:
+    with P2OSEmulator(backend, odom_origin_mm=(32530, 0)) as emu:
         link = _link(emu)
         link.set_speed(0.5, 0.0)
-        # 0.5 m/s: the raw XPOS passes 65535 -> 0 after 0.47 s; wait for 1.5 s of SIPs.
+        # 0.5 m/s: the raw 15-bit XPOS passes 32767 -> 0 after 0.47 s; wait for 1.5 s of SIPs.
         assert link.wait_sips(link.state.sips + 15, WAIT_S)
         link.stop()
         assert emu.wait_until(lambda: emu.setpoint == (0.0, 0.0), WAIT_S)
@@ -262,3 +271,85 @@ def test_motor_power_off_holds_the_robot(emulated) -> None:
     assert link.wait_sips(link.state.sips + 3, WAIT_S)
     assert not link.state.motors_enabled and link.state.vx == 0.0
     link.close()
+
+
+def _drive_straight(emu: P2OSEmulator, link: P2OSLink, backend: KinematicBackend, v: float, sips: int) -> float:
+    x0 = link.state.x
+    t0 = backend.true_pose()[0]
+    link.set_speed(v, 0.0)
+    assert emu.wait_until(lambda: emu.setpoint == (v, 0.0), WAIT_S)
+    assert link.wait_sips(link.state.sips + sips, WAIT_S)
+    link.stop()
+    assert emu.wait_until(lambda: emu.setpoint == (0.0, 0.0), WAIT_S)
+    assert link.wait_sips(link.state.sips + 2, WAIT_S)
+    moved = backend.true_pose()[0] - t0
+    assert link.state.x - x0 == pytest.approx(moved, abs=0.003)
+    return moved
+
+
+@pytest.mark.parametrize(("subclass", "factor"), [("p3dx", 0.485), ("p3at", 0.465), ("p2dx", 0.84), ("p3dx-sh", 1.0)])
+def test_the_distance_factor_comes_from_the_model_sync2_names(subclass: str, factor: float) -> None:
+    # An older p3dx counts 0.485 mm a tick (Player robot_params.cc): read as 1 mm a tick its
+    # odometry was 2.06 times too long.
+    backend = KinematicBackend(PIONEER, start=(1.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass=subclass) as emu:
+        link = _link(emu)
+        assert link.params.dist_conv_mm == factor
+        assert _drive_straight(emu, link, backend, 0.5, 8) > 0.3
+        link.close()
+
+
+def test_sonar_ranges_use_the_models_range_factor() -> None:
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass="p2dx") as emu:  # RangeConvFactor 0.268 mm a unit
+        link = _link(emu, motors=False)
+        assert link.wait_sips(3, WAIT_S)
+        assert link.state.sonar_m == pytest.approx(backend.read().ranges["sonar"], abs=0.0003)
+        link.close()
+
+
+def test_an_unknown_model_is_refused_by_name(caplog) -> None:
+    from ais.drivers.p2os.params import UnknownModel
+
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, subclass="p3dx-turbo") as emu:
+        link = P2OSLink(emu.path)
+        with pytest.raises(UnknownModel, match=r"names itself 'Pioneer' 'p3dx-turbo'.*drivers/p2os/params\.py"
+                                                r".*robot_params\.cc"):
+            link.connect()
+        assert not emu.motors_on
+
+
+@pytest.mark.parametrize("rotvel", [True, False], ids=["ROTVEL", "DiffConvFactor"])
+def test_the_yaw_rate_is_the_firmwares(emulated, rotvel: bool) -> None:
+    emu, _ = emulated
+    emu.send_rotvel = rotvel  # older ARCOS sends no ROTVEL: the wheel speeds and DiffConvFactor give it
+    link = _link(emu)
+    link.set_speed(0.0, math.radians(45))
+    assert emu.wait_until(lambda: emu.setpoint[1] == pytest.approx(math.radians(45)), WAIT_S)
+    assert link.wait_sips(link.state.sips + 3, WAIT_S)
+    assert link.state.va == pytest.approx(math.radians(45), rel=0.003)
+    link.close()
+
+
+def test_the_battery_reads_in_volts(emulated) -> None:
+    emu, _ = emulated  # battery_dv 125: 12.5 V
+    link = _link(emu, motors=False)
+    assert link.state.battery_v == pytest.approx(12.5)
+    link.close()
+
+
+@pytest.mark.parametrize("rate", [38400, 115200, 57600])
+def test_a_robot_at_another_rate_is_found_by_probing(rate: int, caplog) -> None:
+    import logging
+
+    caplog.set_level(logging.INFO, logger="ais.drivers.p2os")
+    backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))
+    with P2OSEmulator(backend, host_baud=rate) as emu:
+        link = P2OSLink(emu.path, sync_timeout_s=0.2)  # no rate forced: probe
+        link.connect()
+        assert link.baud == rate and emu.stats.wrong_baud_bytes > 0
+        assert f"at {rate} baud (found by probing)" in caplog.text
+        link.close()
+        with pytest.raises(P2OSError, match=rf"{emu.path} at 9600 baud \(5 SYNC attempts"):
+            P2OSLink(emu.path, baud=9600, sync_timeout_s=0.1).connect()  # --baud forces one rate
