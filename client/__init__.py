@@ -18,10 +18,11 @@ from ais.client.errors import (
     UnknownDevice,
 )
 from ais.client.player import PlayerClient
-from ais.client.proxies import BlobfinderProxy, IrProxy, Position2dProxy, SonarProxy
+from ais.client.proxies import BlobfinderProxy, CameraProxy, IrProxy, Position2dProxy, SonarProxy
 
 __all__ = [
     "BlobfinderProxy",
+    "CameraProxy",
     "IrProxy",
     "PlayerClient",
     "Position2dProxy",

@@ -15,6 +15,7 @@ from pydantic import BaseModel
 from ais.client.player import PlayerClient
 from ais.proto import Ack, DeviceAddr, Interface, Pose2d, encode
 from ais.proto.blobfinder import Blob, BlobfinderData
+from ais.proto.camera import BYTES_PER_PIXEL, CameraData
 from ais.proto.common import Stamp
 from ais.proto.ir import IrData
 from ais.proto.position2d import (
@@ -276,3 +277,60 @@ class BlobfinderProxy(_Proxy[BlobfinderData]):
         if d is None:
             raise IndexError(f"{self.addr}: no blobs before the first read()")
         return d.blobs[i]
+
+
+class CameraProxy(_Proxy[CameraData]):
+    """A camera's images (libplayerc++ CameraProxy): width, height, format and the pixels.
+
+    The server offers a camera device only when asked for images (``aisd serve --image-hz``);
+    a frame without an image keeps the last one, so ``image`` is the newest image received.
+    """
+
+    interface = Interface.CAMERA
+    data_type = CameraData
+
+    def __init__(self, client: PlayerClient, robot: str, index: int = 0) -> None:
+        super().__init__(client, robot, index)
+        self._msg: CameraData | None = None
+        self._image = np.zeros((0, 0, 3), np.uint8)
+        self._image.flags.writeable = False
+
+    @property
+    def image(self) -> np.ndarray:
+        """The newest image as a read-only (height, width, 3) uint8 array for ``rgb8``,
+        (height, width) for ``mono8``; empty before the first image."""
+        d = self.data
+        if d is not self._msg and d is not None:
+            shape = (d.height, d.width, 3) if BYTES_PER_PIXEL[d.format] == 3 else (d.height, d.width)
+            self._image = np.frombuffer(d.image, np.uint8).reshape(shape)  # bytes are immutable: read-only
+            self._msg = d
+        return self._image
+
+    @property
+    def width(self) -> int:
+        """[px] image width (0 before the first image)."""
+        d = self.data
+        return d.width if d is not None else 0
+
+    @property
+    def height(self) -> int:
+        """[px] image height (0 before the first image)."""
+        d = self.data
+        return d.height if d is not None else 0
+
+    @property
+    def format(self) -> str:
+        """Pixel format, ``rgb8`` or ``mono8`` ("" before the first image)."""
+        d = self.data
+        return d.format if d is not None else ""
+
+    def save(self, path: str) -> None:
+        """Write the newest image to a PNG (or any format OpenCV writes, by the suffix)."""
+        import cv2
+
+        img = self.image
+        if img.size == 0:
+            raise ValueError(f"{self.addr}: no image yet to save (call client.read() first)")
+        out = cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img
+        if not cv2.imwrite(str(path), out):
+            raise OSError(f"{self.addr}: cannot write the image to {path}")

@@ -1,4 +1,5 @@
-"""A real camera (or a video file or stream) feeding the simulator's blobfinder.
+"""A real camera (or a video file or stream) feeding the simulator's blobfinder, and the
+camera device's images (:meth:`CameraBlobs.camera_body`, ``aisd serve --image-hz``).
 
 ``--camera SRC`` is anything OpenCV's ``VideoCapture`` opens: a device index (``0`` for
 /dev/video0), a file path or a URL (``rtsp://...``, ``http://.../mjpg``). Each frame is
@@ -205,6 +206,19 @@ class CameraBlobs:
         """A BlobfinderData body of the newest frame (range 0: a camera alone knows no distance)."""
         _, blobs = self.latest()
         return {"stamp": stamp, "width": self.width, "height": self.height, "blobs": blobs}
+
+    def camera_body(self, stamp: Body, size_px: tuple[int, int] | None = None) -> Body | None:
+        """A CameraData body of the newest frame (resized to ``size_px`` if given), or None
+        before the first frame."""
+        img, _ = self.latest()
+        if img is None:
+            return None
+        if size_px is not None and (img.shape[1], img.shape[0]) != tuple(size_px):
+            img = cv2.resize(img, size_px, interpolation=cv2.INTER_AREA)
+        h, w = img.shape[:2]
+        # CameraData's fields in declaration order; a camera alone does not know its field of view.
+        return {"stamp": stamp, "width": w, "height": h, "format": "rgb8", "fov": 0.0,
+                "image": np.ascontiguousarray(img).tobytes()}
 
     def close(self) -> None:
         """Stop the reader and release the source."""

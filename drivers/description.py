@@ -143,8 +143,13 @@ class BlobfinderSpec(_Spec):
 
 
 class CameraSpec(_Spec):
-    """A forward camera rendered from the world (colour columns with height and distance)."""
+    """A forward camera rendered from the world (colour columns with height and distance).
 
+    ``index`` is the camera device's index (``<robot>/camera/<index>``), which a server
+    offers only when asked for images (``aisd serve --image-hz``); the blobfinder always runs.
+    """
+
+    index: int = Field(0, ge=0)
     width_px: int = Field(gt=0, le=4096)
     height_px: int = Field(gt=0, le=4096)
     fov_deg: float = Field(gt=0, lt=180, description="horizontal field of view")

@@ -1,18 +1,26 @@
 """What every hardware driver shares: its entry point (one robot per serial link, no world),
-checking its command-line options, opening its camera, validating its data, closing."""
+checking its command-line options, opening its camera, validating its data, closing; and the
+camera device (``image_hz``, ``image_width_px``, ``image_height_px`` options), which serves the
+frames of the driver's ``--camera`` source at that rate beside whatever devices the driver has."""
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 from pydantic import BaseModel
 
-from ais.drivers.base import Driver, HostedDriver, RobotSpec
+from ais.drivers.base import Driver, HostedDriver, Request, RobotSpec
 from ais.drivers.camera_source import CameraBlobs, load_colors
 from ais.drivers.description import RobotDescription
-from ais.proto.codec import from_body
-from ais.proto.common import DeviceAddr, Stamp
+from ais.proto.camera import CameraData
+from ais.proto.codec import Body, from_body
+from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.sim import RobotInfo
+
+IMAGE_OPTIONS = ("image_hz", "image_width_px", "image_height_px")
 
 
 class HardwareRobot(HostedDriver):
@@ -49,7 +57,16 @@ class SerialDriver(Driver):
             raise ValueError(f"the {self.name} driver drives a real robot: it takes no world")
         if len(robots) != 1:
             raise ValueError(f"the {self.name} driver serves one robot per serial link, {len(robots)} were given")
-        return self.robot_class(robots[0], options)  # type: ignore[call-arg]
+        opts = dict(options or {})
+        image = {k: opts.pop(k) for k in IMAGE_OPTIONS if opts.get(k) is not None}
+        robot = self.robot_class(robots[0], opts)  # type: ignore[call-arg]
+        if not image:
+            return robot
+        try:
+            return WithCamera(robot, robots[0], **image)  # type: ignore[arg-type]
+        except BaseException:
+            robot.close()
+            raise
 
     def emulator(self, backend: Any) -> Any:
         """The robot's firmware, emulated over ``backend`` on a new pty."""
@@ -85,3 +102,78 @@ def open_camera(robot: RobotDescription, opts: dict[str, Any]) -> CameraBlobs | 
     cam = robot.camera
     size = (cam.width_px, cam.height_px) if cam is not None else None
     return CameraBlobs(opts["camera"], load_colors(opts.get("colors", "paper")), size_px=size).start()
+
+
+class WithCamera(HostedDriver):
+    """A hardware robot with its camera source's frames served as a ``camera`` device too.
+
+    Images go out at most ``image_hz`` times per wall-clock second, each a frame the source
+    has not sent before; everything else is the wrapped robot's (attributes included).
+    """
+
+    def __init__(self, robot: HostedDriver, spec: RobotSpec, *, image_hz: float,
+                 image_width_px: int | None = None, image_height_px: int | None = None) -> None:
+        cam = getattr(robot, "camera", None)
+        if not isinstance(cam, CameraBlobs):
+            raise ValueError(f"robot {spec.name!r}: --image-hz needs a camera source (--camera DEVICE, FILE or URL)")
+        if isinstance(image_hz, bool) or not isinstance(image_hz, (int, float)) or not (
+                math.isfinite(image_hz) and image_hz > 0):
+            raise ValueError(f"robot {spec.name!r}: image_hz={image_hz!r} must be a number > 0")
+        if (image_width_px is None) != (image_height_px is None):
+            raise ValueError(f"robot {spec.name!r}: give both image_width_px and image_height_px, or neither")
+        self._robot = robot
+        self._cam = cam
+        self._size = (int(image_width_px), int(image_height_px)) if image_width_px else None  # type: ignore[arg-type]
+        self._every_s = 1.0 / float(image_hz)
+        self._due = 0.0
+        self._sent_frame = -1
+        index = spec.description.camera.index if spec.description.camera is not None else 0
+        self.camera_addr = DeviceAddr(robot=spec.name, interface=Interface.CAMERA, index=index)
+
+    def __getattr__(self, name: str):
+        return getattr(self._robot, name)  # the wrapped robot's link, camera, addresses
+
+    @property
+    def robots(self) -> list[RobotInfo]:
+        """The wrapped robot, with the camera device added."""
+        return [r.model_copy(update={"devices": [*r.devices, self.camera_addr]}) for r in self._robot.robots]
+
+    @property
+    def period_s(self) -> float:
+        """[s] the wrapped robot's period."""
+        return self._robot.period_s
+
+    def command_type(self, addr: DeviceAddr):
+        """The camera takes no command; the rest is the robot's."""
+        return None if addr == self.camera_addr else self._robot.command_type(addr)
+
+    def command(self, addr: DeviceAddr, msg) -> None:
+        """Commands go to the robot (the camera takes none)."""
+        if addr == self.camera_addr:
+            raise ValueError(f"{addr} takes no command")
+        self._robot.command(addr, msg)
+
+    def requests(self, addr: DeviceAddr) -> dict[str, Request]:
+        """The camera answers none; the rest is the robot's."""
+        return {} if addr == self.camera_addr else self._robot.requests(addr)
+
+    def sample(self, stamp: Stamp):
+        """:meth:`sample_bodies`, validated."""
+        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
+
+    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type, Body]]:
+        """The robot's data, and a new frame on the camera device when one is due."""
+        out = self._robot.sample_bodies(stamp)
+        now = time.monotonic()
+        frames = self._cam.frames
+        if now >= self._due and frames != self._sent_frame:
+            body = self._cam.camera_body({"time_s": stamp.time_s, "seq": stamp.seq}, self._size)
+            if body is not None:
+                out[self.camera_addr] = (CameraData, body)
+                self._sent_frame = frames
+                self._due = max(self._due + self._every_s, now)  # keeps the rate, never bursts
+        return out
+
+    def close(self) -> None:
+        """Close the robot (its link and camera)."""
+        self._robot.close()

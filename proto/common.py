@@ -42,6 +42,7 @@ class Interface(str, Enum):
     SONAR = "sonar"
     IR = "ir"
     BLOBFINDER = "blobfinder"
+    CAMERA = "camera"
 
 
 class DeviceAddr(Message):

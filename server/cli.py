@@ -75,6 +75,34 @@ def _hardware_options(drivers: list[str], **values: object) -> dict[str, dict[st
     return {d: opts for d in targets}
 
 
+def parse_size(text: str | None) -> tuple[int, int] | None:
+    """``WxH`` (``160x120``) as (width, height) pixels; ValueError naming the option if bad."""
+    if text is None:
+        return None
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts) or min(int(p) for p in parts) < 1:
+        raise ValueError(f"--image-size {text!r}: give width x height in pixels, e.g. 160x120")
+    return int(parts[0]), int(parts[1])
+
+
+def _with_image_options(drivers: list[str], hw: dict[str, dict[str, object]] | None, image_hz: float | None,
+                        image_size: str | None) -> dict[str, dict[str, object]] | None:
+    """--image-hz/--image-size as options of every driver in use (the sim's robots, a hardware
+    driver's --camera); without them no server offers a camera device."""
+    size = parse_size(image_size)
+    if image_hz is None:
+        if size is not None:
+            raise ValueError("--image-size: give --image-hz too (images are off unless a rate is given)")
+        return hw
+    opts: dict[str, object] = {"image_hz": float(image_hz)}
+    if size is not None:
+        opts["image_width_px"], opts["image_height_px"] = size
+    out = {k: dict(v) for k, v in (hw or {}).items()}
+    for d in dict.fromkeys(drivers or ["sim"]):
+        out.setdefault(d, {}).update(opts)
+    return out
+
+
 @app.command()
 def serve(
     robot: Annotated[
@@ -118,6 +146,13 @@ def serve(
     colors: Annotated[
         Optional[str], typer.Option("--colors", help="hardware driver: blobfinder colours file (default paper)")
     ] = None,
+    image_hz: Annotated[
+        Optional[float],
+        typer.Option("--image-hz", help="camera images per second (simulated seconds in a world); default: no camera device"),
+    ] = None,
+    image_size: Annotated[
+        Optional[str], typer.Option("--image-size", help="WxH of the camera images (default: the robot's camera)")
+    ] = None,
     cmd_timeout: Annotated[
         float,
         typer.Option("--cmd-timeout", help="(s) stop a base that gets no valid command this long; 0 turns it off"),
@@ -137,6 +172,7 @@ def serve(
 
     try:
         hw = _hardware_options(driver or [], device=device, baud=baud, camera=camera, colors=colors)
+        hw = _with_image_options(driver or [], hw, image_hz, image_size)
         host = open_host(robot or ["pioneer"], driver or [], name or [], world=world, seed=seed, driver_options=hw)
     except _USER_ERRORS as exc:
         raise _fail(exc) from None

@@ -12,6 +12,7 @@ from typing import Any
 from pydantic import BaseModel
 
 import ais.proto.blobfinder  # noqa: F401  (each import registers its messages)
+import ais.proto.camera  # noqa: F401
 import ais.proto.controller  # noqa: F401
 import ais.proto.ir  # noqa: F401
 import ais.proto.position2d  # noqa: F401

@@ -17,6 +17,7 @@ import numpy as np
 
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import CameraSpec
+from ais.proto.camera import CameraData  # noqa: F401  (registers the message)
 from ais.drivers.sim import raycast as rc
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.codec import Body, from_body
@@ -79,3 +80,33 @@ class SimCamera:
         img = self.render(pose, scene, owner)
         blobs = self.finder.find_bodies(img, self.depth)
         return {"stamp": stamp, "width": self.spec.width_px, "height": self.spec.height_px, "blobs": blobs}
+
+
+class CameraImages:
+    """The camera device of one robot: its image every ``every`` steps, as CameraData bodies.
+
+    At the description's size the image is the one the blobfinder's camera rendered this
+    step (nothing is drawn twice); at another size a camera of that size renders it anew,
+    on the steps that publish one only.
+    """
+
+    def __init__(self, spec: CameraSpec, robot: str, blob_camera: SimCamera, *, skin_m: float, rate_hz: float,
+                 period_s: float, width_px: int | None = None, height_px: int | None = None) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"camera of {robot!r}: image_hz={rate_hz!r} must be > 0")
+        self.every = max(1, round(1.0 / (rate_hz * period_s)))  # steps between images
+        self.rate_hz = 1.0 / (self.every * period_s)  # what the robot really publishes
+        w, h = int(width_px or spec.width_px), int(height_px or spec.height_px)
+        self.addr = DeviceAddr(robot=robot, interface=Interface.CAMERA, index=spec.index)
+        self.fov_rad = spec.fov_rad
+        self._blob_camera = blob_camera
+        self._own = None if (w, h) == (spec.width_px, spec.height_px) else SimCamera(
+            spec.model_copy(update={"width_px": w, "height_px": h}), robot, skin_m=skin_m)
+        self.width_px, self.height_px = w, h
+
+    def sample_body(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Body:
+        """A CameraData body of this step's image (call after the blobfinder's sample)."""
+        img = self._blob_camera.image if self._own is None else self._own.render(pose, scene, owner)
+        # CameraData's fields in declaration order (tests hold this equal to the dump).
+        return {"stamp": stamp, "width": self.width_px, "height": self.height_px, "format": "rgb8",
+                "fov": self.fov_rad, "image": np.ascontiguousarray(img).tobytes()}

@@ -121,7 +121,7 @@ class Engine:
             for i, slot in enumerate(slots):
                 ctx = SimContext(
                     space=self.space, scene=self.scene, rng=np.random.default_rng(children[i]),
-                    start=tuple(float(v) for v in layout.starts[i]), physics_dt_s=self.physics_dt_s,
+                    start=tuple(float(v) for v in layout.starts[i]), physics_dt_s=self.physics_dt_s, period_s=self.period_s,
                     range_noise_scale=layout.range_noise_scale, wheel_slip=layout.wheel_slip,
                 )
                 robot = make_robot(slot.description, slot.name, ctx, slot.options)

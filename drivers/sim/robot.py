@@ -1,12 +1,18 @@
 """One simulated robot: a robot description turned into a pymunk body and sensors.
 
 Devices: position2d 0; one sonar or ir device per ranger array (its index); a blobfinder
-(camera.blobfinder.index) when the robot has a camera. The robot's randomness comes from
+(camera.blobfinder.index) when the robot has a camera, and the camera itself
+(camera.index) only when images are asked for (``image_hz`` > 0): an image is 14 kB a step
+for a Pioneer, which a lockstep experiment that reads only blobs should not pay. The robot's randomness comes from
 ``context.rng``, split once into a physics stream (wheel slip) and a sensing stream, so how
 often the sensors are read never changes the trajectory.
 
 Options (``options`` dict): ``body_rgb`` (0xRRGGBB the other robots' cameras see, default
-0x303030), ``stall_window_s`` (default 0.1), ``friction`` (body against walls, default 0.3).
+0x303030), ``stall_window_s`` (default 0.1), ``friction`` (body against walls, default 0.3),
+``image_hz`` (camera images per simulated second, default 0: no camera device; the images
+go out on the steps whose number is a multiple of round(1 / (image_hz * period))),
+``image_width_px`` and ``image_height_px`` (the images' size, default the description's;
+another size is rendered anew on the steps that publish an image).
 """
 
 from __future__ import annotations
@@ -20,9 +26,10 @@ from pydantic import BaseModel
 
 from ais.drivers.description import RobotDescription
 from ais.drivers.sim.body import DiffDriveBody, normalize_angle, outline_of
-from ais.drivers.sim.camera import SimCamera
+from ais.drivers.sim.camera import CameraImages, SimCamera
 from ais.drivers.sim.rangers import RangerSet
 from ais.proto.blobfinder import BlobfinderData
+from ais.proto.camera import CameraData
 from ais.proto.codec import Body, from_body
 from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData, Position2dGeom
@@ -35,7 +42,8 @@ if TYPE_CHECKING:
 SKIN_FRACTION = 0.5  # sensor skin: half the body's bounding radius ...
 SKIN_MAX_M = 0.03  # ... at most 3 cm (raycast module notes)
 DEFAULT_BODY_RGB = 0x303030  # dark grey: matches none of the usual blob colours
-_OPTIONS = {"body_rgb": int, "stall_window_s": float, "friction": float}
+_OPTIONS = {"body_rgb": int, "stall_window_s": float, "friction": float, "image_hz": float,
+            "image_width_px": int, "image_height_px": int}
 
 
 def check_options(name: str, options: dict[str, Any] | None) -> dict[str, Any]:
@@ -49,9 +57,12 @@ def check_options(name: str, options: dict[str, Any] | None) -> dict[str, Any]:
             raise TypeError(f"sim driver options for {name!r}: {key}={val!r} must be {typ.__name__}")
     if "body_rgb" in opts and not 0 <= opts["body_rgb"] <= 0xFFFFFF:
         raise ValueError(f"sim driver options for {name!r}: body_rgb={opts['body_rgb']:#x} must be 0..0xFFFFFF")
-    for key in ("stall_window_s", "friction"):
-        if key in opts and not opts[key] >= 0:
-            raise ValueError(f"sim driver options for {name!r}: {key}={opts[key]!r} must be >= 0")
+    for key in ("stall_window_s", "friction", "image_hz"):
+        if key in opts and not (math.isfinite(opts[key]) and opts[key] >= 0):
+            raise ValueError(f"sim driver options for {name!r}: {key}={opts[key]!r} must be a finite number >= 0")
+    for key in ("image_width_px", "image_height_px"):
+        if key in opts and not 1 <= opts[key] <= 4096:
+            raise ValueError(f"sim driver options for {name!r}: {key}={opts[key]!r} must be 1..4096")
     return opts
 
 
@@ -64,6 +75,7 @@ class SimContext:
     rng: np.random.Generator  # all the robot's randomness goes through this
     start: tuple[float, float, float]  # x [m], y [m], yaw [rad] in the world frame
     physics_dt_s: float  # [s] internal physics step
+    period_s: float = 0.1  # [s] control period: one sample per period
     range_noise_scale: float = 1.0
     wheel_slip: float = 0.0
 
@@ -92,10 +104,22 @@ class SimRobot:
         skin = min(SKIN_FRACTION * robot.body.bounding_radius_m, SKIN_MAX_M)
         self.rangers = RangerSet(list(robot.rangers), name, noise_scale=context.range_noise_scale, skin_m=skin)
         self.camera = SimCamera(robot.camera, name, skin_m=skin) if robot.camera is not None else None
+        self.image: CameraImages | None = None
+        if robot.camera is not None and float(options.get("image_hz", 0.0)) > 0:
+            self.image = CameraImages(robot.camera, name, self.camera, skin_m=skin,  # type: ignore[arg-type]
+                                      rate_hz=float(options["image_hz"]), period_s=context.period_s,
+                                      width_px=options.get("image_width_px"), height_px=options.get("image_height_px"))
+        elif "image_width_px" in options or "image_height_px" in options:
+            raise ValueError(f"sim robot {name!r}: image_width_px/image_height_px need image_hz > 0"
+                             + ("" if robot.camera is not None else f" and a camera (platform {robot.platform!r} has none)"))
+        elif "image_hz" in options and robot.camera is None:
+            raise ValueError(f"sim robot {name!r}: image_hz given, but platform {robot.platform!r} has no camera")
         self.pos_addr = DeviceAddr(robot=name, interface=Interface.POSITION2D, index=0)
         devs = [self.pos_addr] + [a.addr for a in self.rangers.arrays]
         if self.camera is not None:
             devs.append(self.camera.addr)
+        if self.image is not None:
+            devs.append(self.image.addr)
         if len(set(devs)) != len(devs):
             dup = [str(d) for d in devs if devs.count(d) > 1]
             raise ValueError(f"robot {robot.platform!r}: two devices share the address {dup[0]}")
@@ -121,7 +145,7 @@ class SimRobot:
 
     @property
     def devices(self) -> list[DeviceAddr]:
-        """position2d, then the range arrays, then the blobfinder."""
+        """position2d, then the range arrays, then the blobfinder, then the camera (if asked for)."""
         return list(self._devices)
 
     def geom(self, addr: DeviceAddr) -> BaseModel:
@@ -181,6 +205,8 @@ class SimRobot:
         out.update(self.rangers.sample_bodies(pose, self._scene, self._sense_rng, self.owner, st))
         if self.camera is not None:
             out[self.camera.addr] = (BlobfinderData, self.camera.sample_body(pose, self._scene, self.owner, st))
+        if self.image is not None and stamp.seq % self.image.every == 0:
+            out[self.image.addr] = (CameraData, self.image.sample_body(pose, self._scene, self.owner, st))
         return out
 
     def close(self) -> None:
