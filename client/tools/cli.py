@@ -2,7 +2,7 @@
 
     aisc devices --connect tcp/HOST:7447 [--json]
     aisc echo pioneer/sonar/0 --connect tcp/HOST:7447 [--count N] [--json]
-    aisc record --connect tcp/HOST:7447 --out run.mcap [--duration S]
+    aisc record --connect tcp/HOST:7447 --out run.mcap [--duration S] [--format both|foxglove|wire]
     aisc replay run.mcap [--speed N] [--listen tcp/127.0.0.1:7447] [--clock auto|wall|sim]
     aisc view [run.mcap] [--connect tcp/HOST:7447] [--port 8080] [--host 127.0.0.1]
 
@@ -108,14 +108,20 @@ def record(
     connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout: Timeout = 5.0, config: Config = None,
     duration: Annotated[Optional[float], typer.Option("--duration", help="(s) wall time to record (default: until Ctrl-C)")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    fmt: Annotated[str, typer.Option("--format", help="both (Foxglove's schemas and the wire bytes), foxglove"
+                                     " (Foxglove only) or wire (the wire bytes only)")] = "both",
 ) -> None:
-    """Record every sample under the prefix (the wire bytes, one channel per key) into MCAP."""
+    """Record every sample under the prefix into MCAP: in Foxglove's schemas and as wire bytes."""
     from ais.client.tools.progress import Bar
     from ais.client.tools.record import Recorder
 
     try:
         if duration is not None and not duration > 0:
             raise ValueError(f"--duration {duration}: must be > 0")
+        from ais.client.tools.mcapfile import FORMATS
+
+        if fmt not in FORMATS:
+            raise ValueError(f"--format {fmt!r}: choose {', '.join(FORMATS)}")
         bus = server_bus(connect, prefix=prefix, timeout_s=timeout, config_file=config)
     except USER_ERRORS as exc:
         raise _fail(exc) from None
@@ -123,7 +129,7 @@ def record(
     interrupted = False
     try:
         with bus:
-            rec = Recorder(bus, out, source=connect)
+            rec = Recorder(bus, out, source=connect, format=fmt)
             bar = Bar(f"record {out.name}", duration or 1.0, enabled=None if duration and not as_json else False)
             try:
                 _say(f"recording {bus.keys.prefix}/** from {connect} into {out}" + (

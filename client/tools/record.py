@@ -1,5 +1,8 @@
 """``aisc record``: every sample under the prefix into an MCAP file, on a thread of its own.
 
+The file holds the wire bytes and, beside them, the trial in Foxglove's schemas (``format``
+``both``, the default; ``foxglove`` or ``wire`` for one of the two: ``mcapfile``).
+
 The recorder subscribes to ``<prefix>/**`` (so the server also puts the per-device keys and
 the tick, which it skips while nobody listens), writes each sample's bytes as received, and
 asks the server for its world info, map and device geometries at the start and after every
@@ -45,10 +48,10 @@ class Recorder:
     """
 
     def __init__(self, bus: Bus, out: str | Path, *, source: str = "",
-                 on_sample: Callable[[RawSample], None] | None = None) -> None:
+                 on_sample: Callable[[RawSample], None] | None = None, format: str = "both") -> None:
         self.bus = bus
         self.keys = bus.keys
-        self.writer = RecordingWriter(out, prefix=bus.keys.prefix, source=source)
+        self.writer = RecordingWriter(out, prefix=bus.keys.prefix, source=source, format=format)
         self._on_sample = on_sample
         self._sub: Subscription = bus.subscribe("**")
         self._frame_key = self.keys.sim_frame

@@ -7,6 +7,7 @@ hooks ``aisc run --record`` attaches, the ``mcap`` package's reader, jsonschema.
 from __future__ import annotations
 
 import json
+import math
 import threading
 import warnings
 from collections import defaultdict
@@ -20,7 +21,7 @@ from ais.client.trial import TrialSpec, run_trial
 from ais.client.errors import RequestFailed
 from ais.client.player import PlayerClient
 from ais.client.proxies import Position2dProxy
-from ais.client.tools.mcapfile import KIND_REPLY, RecordingTruncated, RecordingWriter, read_recording
+from ais.client.tools.mcapfile import KIND_REPLY, RecordingError, RecordingTruncated, RecordingWriter, read_recording
 from ais.client.tools.messages import jsonable
 from ais.client.tools.replay import Replay
 from ais.client.tools.trialhooks import trial_hooks
@@ -99,6 +100,8 @@ def test_the_mcap_reader_opens_it_and_its_schemas_validate_its_messages(recordin
         validators: dict[int, object] = {}
         checked: dict[str, int] = defaultdict(int)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.metadata.get("kind") == "foxglove":
+                continue  # Foxglove's channels: test_foxglove_reads_every_message_of_the_trial
             assert channel.message_encoding == "msgpack"
             assert schema is not None and schema.encoding == "jsonschema", channel.topic
             if schema.id not in validators:
@@ -173,3 +176,90 @@ def _map_req():
     from ais.proto.sim import MapReq
 
     return MapReq()
+
+
+def test_foxglove_reads_every_message_of_the_trial_and_its_poses_are_the_trials(recording) -> None:
+    """An independent reader (mcap + mcap-protobuf-support's decoder with the file's own
+    descriptor sets, jsonschema) decodes every Foxglove message of the recorded trial."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    path, result = recording
+    protobuf = DecoderFactory()
+    decoders: dict[int, object] = {}
+    validators: dict[int, object] = {}
+    by_topic: dict[str, list] = defaultdict(list)
+    schemas: dict[str, str] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        wire = 0
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding == "msgpack":
+                wire += 1
+                continue
+            schemas[channel.topic] = schema.name
+            if channel.message_encoding == "protobuf":
+                assert schema.encoding == "protobuf" and schema.name.startswith("foxglove."), channel.topic
+                if schema.id not in decoders:
+                    decoders[schema.id] = protobuf.decoder_for("protobuf", schema)
+                msg = decoders[schema.id](message.data)
+            else:
+                assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema"), channel.topic
+                if schema.id not in validators:
+                    spec = json.loads(schema.data)
+                    jsonschema.Draft202012Validator.check_schema(spec)
+                    assert "$ref" not in schema.data.decode()  # inlined: Foxglove lists every field
+                    validators[schema.id] = jsonschema.Draft202012Validator(spec)
+                msg = json.loads(message.data)
+                validators[schema.id].validate(msg)
+            by_topic[channel.topic].append((message.log_time, msg))
+    assert sum(len(v) for v in by_topic.values()) + wire == stats.message_count
+    assert {
+        "/tf": "foxglove.FrameTransform", "/pioneer/pose": "foxglove.PoseInFrame", "/pioneer/odom": "foxglove.PoseInFrame",
+        "/world": "foxglove.SceneUpdate", "/pioneer/sonar/0": "foxglove.SceneUpdate",
+        "/pioneer/blobfinder/0/annotations": "foxglove.ImageAnnotations", "/pioneer/ais/state": "controller.state",
+        "/pioneer/position2d/0/data": "position2d.data", "/pioneer/sonar/0/data": "sonar.data",
+        "/pioneer/task": "TaskState", "/pioneer/position2d/0/cmd": "position2d.cmd",
+    }.items() <= schemas.items()
+    # Lockstep: one simulated timeline from 0 to the trial's end, for every channel.
+    assert stats.message_start_time == 0
+    assert stats.message_end_time == pytest.approx(result.time_s * 1e9, abs=0.11e9)
+    # The poses Foxglove shows are the trial's (its trajectory: ground truth every TRAJECTORY_EVERY_S).
+    poses = {round(t / 1e9, 6): (m.pose.position.x, m.pose.position.y, m.timestamp.seconds + m.timestamp.nanos / 1e9)
+             for t, m in by_topic["/pioneer/pose"]}
+    assert len(result.trajectory) >= 5
+    for t, x, y in result.trajectory:
+        px, py, stamp = poses[round(t, 6)]
+        assert (px, py) == (x, y) and stamp == pytest.approx(t)
+    tf = by_topic["/tf"][-1][1]
+    assert (tf.parent_frame_id, tf.child_frame_id) == ("world", "pioneer")
+    assert math.isclose(tf.rotation.z ** 2 + tf.rotation.w ** 2, 1.0)
+    # The sonar cones have one triangle per transducer, in the robot's frame.
+    cone = by_topic["/pioneer/sonar/0"][-1][1].entities[0]
+    assert cone.frame_id == "pioneer" and len(cone.triangles[0].points) == 16 * 3
+    world = by_topic["/world"][0][1].entities[0]
+    assert world.frame_id == "world" and sum(len(line.points) for line in world.lines) >= 8
+    states = [m for _, m in by_topic["/pioneer/ais/state"]]
+    assert len(states) >= result.selections and states[-1]["selections"] == result.selections
+
+
+def test_record_format_wire_or_foxglove_only(recording, tmp_path: Path) -> None:
+    path, _ = recording
+    full = list(read_recording(path, ))
+    for fmt, wire, fox in (("wire", True, False), ("foxglove", False, True)):
+        out = tmp_path / f"{fmt}.mcap"
+        with RecordingWriter(out, prefix="ais", source="test", format=fmt) as w:
+            for rec in full:
+                w.add(rec.key, rec.payload, rec.log_ns, rec.publish_ns, kind=rec.kind)
+        from mcap.reader import make_reader
+
+        with open(out, "rb") as f:
+            encodings = {c.message_encoding for c in make_reader(f).get_summary().channels.values()}
+        assert ("msgpack" in encodings) is wire and ("protobuf" in encodings) is fox
+        if fox:
+            with pytest.raises(RecordingError, match="Foxglove channels only"):
+                list(read_recording(out))
+    with pytest.raises(ValueError, match="--format 'ros': choose both, foxglove, wire"):
+        RecordingWriter(tmp_path / "x.mcap", prefix="ais", source="test", format="ros")
