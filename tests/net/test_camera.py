@@ -144,3 +144,32 @@ def test_real_robot_camera_source_serves_frames_through_camera_proxy(tmp_path: P
             open_host(["pioneer"], ["p2os"], driver_options={"p2os": {"device": emu2.path, "image_hz": 5.0}})
         finally:
             emu2.stop()
+
+
+def test_recorded_camera_images_are_foxglove_raw_images(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from ais.client.tools.record import Recorder
+
+    out = tmp_path / "cam.mcap"
+    host = _sim_host(image_hz=10.0)
+    with hosting(host, lockstep=True) as node, PlayerClient(node.endpoints[0], timeout_s=WAIT_S) as client:
+        cam = CameraProxy(client, robot="pioneer")
+        with Bus.attach(client) as bus:
+            rec = Recorder(bus, out)
+            assert rec.snapshot_done.wait(WAIT_S)
+            images = {}
+            for _ in range(4):
+                client.read()
+                images[cam.stamp.seq] = cam.image.tobytes()
+            assert rec.wait_for_seq(client.seq, WAIT_S)
+            rec.stop()
+    got = {}
+    with open(out, "rb") as f:
+        for schema, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/pioneer/camera/0"]):
+            assert schema.name == "foxglove.RawImage"
+            assert (msg.width, msg.height, msg.encoding, msg.step, msg.frame_id) == (80, 60, "rgb8", 240, "pioneer/camera")
+            got[round((msg.timestamp.seconds + msg.timestamp.nanos / 1e9) / 0.1)] = msg.data
+    assert all(got[seq] == img for seq, img in images.items()) and len(images) == 4
