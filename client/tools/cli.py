@@ -1,7 +1,8 @@
-"""``aisc devices|echo|record|replay|view``: the tools' commands, registered on aisc's app.
+"""``aisc devices|keys|echo|hz|record|replay|view``: the tools' commands, registered on aisc's app.
 
-    aisc devices --connect tcp/HOST:7447 [--json]
-    aisc echo pioneer/sonar/0 --connect tcp/HOST:7447 [--count N] [--json]
+    aisc devices --connect tcp/HOST:7447 [--json] [--window S]     (also: aisc keys)
+    aisc echo pioneer/sonar/0 --connect tcp/HOST:7447 [--count N] [--field ranges.3] [--json]
+    aisc hz sim/frame --connect tcp/HOST:7447 [--window N] [--count N] [--json]
     aisc record --connect tcp/HOST:7447 --out run.mcap [--duration S] [--format both|foxglove|wire]
     aisc replay run.mcap [--speed N] [--listen tcp/127.0.0.1:7447] [--clock auto|wall|sim]
     aisc view [run.mcap] [--connect tcp/HOST:7447] [--port 8080] [--host 127.0.0.1]
@@ -18,12 +19,15 @@ import threading
 import time
 import warnings
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
 
 from ais.client.bus import server_bus
 from ais.proto.transport import DEFAULT_CONNECT
+
+if TYPE_CHECKING:
+    from ais.proto.sim import WorldInfo
 
 USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
 
@@ -45,47 +49,63 @@ def _say(line: str, *, err: bool = False) -> None:
     (sys.stderr if err else sys.stdout).flush()
 
 
+def _world_info(bus) -> "WorldInfo":
+    """The server's world info through a tools bus (what checks a key against the server)."""
+    from ais.proto import decode, encode
+    from ais.proto.sim import InfoReq, WorldInfo
+
+    return decode(bus.request("sim/req/info", encode(InfoReq())), WorldInfo, key=bus.key("sim/req/info"))
+
+
+Window = Annotated[float, typer.Option("--window", help="(s) how long to listen for rates and the real-time factor")]
+
+
 def devices(connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout: Timeout = 5.0,
-            as_json: Json = False, config: Config = None) -> None:
-    """List the robots, their devices (interface, index, key) and who controls each position2d."""
+            as_json: Json = False, config: Config = None, window: Window = 1.0) -> None:
+    """List the robots and devices, every key with its message type and rate, the real-time factor."""
     from ais.client.bus import Bus
     from ais.client.player import PlayerClient
-    from ais.client.tools.devices import client_labels, device_rows, devices_json, devices_text
+    from ais.client.tools.devices import client_labels, device_rows, devices_json, devices_text, listen_keys
     from ais.client.tools.messages import DecodeError
     from ais.proto import decode
     from ais.proto.sim import Clock
 
     try:
+        if not window > 0:
+            raise ValueError(f"--window {window}: must be > 0")
         with PlayerClient(connect, prefix=prefix, timeout_s=timeout, config_file=config) as client, \
                 Bus.attach(client) as bus:
             info = client.world_info()
+            rates, clocks = listen_keys(bus, max(window, 3 * info.period_s / info.speed))
             control = None
-            with bus.subscribe("sim/clock") as sub:  # the holders ride on every clock
-                sample = sub.recv(max(0.5, 3 * info.period_s / info.speed)) if not client.lockstep else None
-            if sample is not None:
+            if clocks:  # the holders ride on every clock
                 try:
-                    control = dict(decode(sample.payload, Clock, key=sample.key).control)
+                    control = dict(decode(clocks[-1][1], Clock, key=bus.key("sim/clock")).control)
                 except DecodeError:
                     control = None
             labels = client_labels(bus.tokens("@client/**"))
             rows = device_rows(info, client.devices(), client.keys.data, control, labels)
+            labels.pop(client.client_id, None)  # this command's own session is no client of interest
     except USER_ERRORS as exc:
         raise _fail(exc) from None
     if as_json:
-        _say(json.dumps(devices_json(info, rows)))
+        _say(json.dumps(devices_json(info, rows, rates=rates, clocks=clocks, labels=labels, window_s=window)))
     else:
-        for line in devices_text(info, rows):
+        for line in devices_text(info, rows, rates=rates, clocks=clocks, labels=labels, window_s=window):
             _say(line)
 
 
 def echo(
-    path: Annotated[str, typer.Argument(help="device path (pioneer/sonar/0), sim/clock, or a key expression")],
+    path: Annotated[str, typer.Argument(help="device path (pioneer/sonar/0), sim/clock, pioneer/ais/state, or a"
+                                             " key expression with * or **")],
     connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout: Timeout = 5.0, config: Config = None,
     count: Annotated[Optional[int], typer.Option("--count", help="stop after N samples")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object per line")] = False,
+    field: Annotated[Optional[str], typer.Option("--field", help="print only this part, e.g. ranges.3 or stamp.time_s")] = None,
 ) -> None:
-    """Print the decoded samples of one key as they arrive, one line each."""
-    from ais.client.tools.echo import echo_key, echo_line
+    """Print the decoded samples of one key as they arrive: YAML with units, or JSON lines."""
+    from ais.client.tools.echo import FieldError, echo_line
+    from ais.client.tools.keys import resolve_key
 
     try:
         if count is not None and count < 1:
@@ -94,9 +114,76 @@ def echo(
     except USER_ERRORS as exc:
         raise _fail(exc) from None
     try:
-        with bus, bus.subscribe(echo_key(path, bus.keys)) as sub:
-            for sample in sub.take(count):
-                _say(echo_line(sample, as_json=as_json))
+        with bus:
+            try:
+                info = _world_info(bus)
+            except USER_ERRORS:
+                info = None  # a stand-in that cannot answer: the key is taken as given
+            rel = resolve_key(path, bus.keys, info)
+            with bus.subscribe(rel) as sub:
+                for sample in sub.take(count):
+                    _say(echo_line(sample, as_json=as_json, field=field))
+    except KeyboardInterrupt:
+        pass
+    except FieldError as exc:
+        raise _fail(exc) from None
+    except USER_ERRORS as exc:
+        raise _fail(exc) from None
+
+
+def hz(
+    path: Annotated[str, typer.Argument(help="device path (pioneer/sonar/0), sim/frame, or a key expression")],
+    connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout: Timeout = 5.0, config: Config = None,
+    window: Annotated[int, typer.Option("--window", help="samples the statistics cover (a sliding window)")] = 100,
+    count: Annotated[Optional[int], typer.Option("--count", help="stop after N reports (one a second)")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="one JSON object per report")] = False,
+) -> None:
+    """Measure how often a key is published, as ros2 topic hz does: a report every second."""
+    from ais.client.tools.keys import Rate, resolve_key, sample_time_s
+
+    try:
+        if count is not None and count < 1:
+            raise ValueError(f"--count {count}: must be >= 1")
+        if window < 2:
+            raise ValueError(f"--window {window}: must be >= 2 samples")
+        bus = server_bus(connect, prefix=prefix, timeout_s=timeout, config_file=config)
+    except USER_ERRORS as exc:
+        raise _fail(exc) from None
+    reports = 0
+    try:
+        with bus:
+            try:
+                info = _world_info(bus)
+            except USER_ERRORS:
+                info = None
+            rel = resolve_key(path, bus.keys, info)
+            samples: list[tuple[int, float | None, int]] = []
+            with bus.subscribe(rel) as sub:
+                next_report = time.monotonic() + 1.0
+                while count is None or reports < count:
+                    sample = sub.recv(max(0.0, next_report - time.monotonic()))
+                    if sample is not None:
+                        samples.append((sample.time_ns, sample_time_s(sample.payload, sample.key), len(sample.payload)))
+                        del samples[:-window]
+                    if time.monotonic() < next_report:
+                        continue
+                    next_report += 1.0
+                    rate = Rate()
+                    for wall_ns, sim_s, size in samples:
+                        rate.add(wall_ns, sim_s, size)
+                    reports += 1
+                    numbers = rate.summary()
+                    if as_json:
+                        _say(json.dumps({"key": bus.key(rel), **numbers}))
+                    elif rate.count < 2:
+                        _say(f"{bus.key(rel)}: no new messages" if not rate.count else f"{bus.key(rel)}: 1 message")
+                    else:
+                        sim = f"  ({numbers['sim_rate_hz']:g} per simulated s)" if numbers["sim_rate_hz"] else ""
+                        _say(f"{bus.key(rel)}: average rate {numbers['rate_hz']:g} Hz{sim}\n"
+                             f"\tmin: {numbers['min_s']:g} s  max: {numbers['max_s']:g} s  std dev: {numbers['std_s'] or 0:g} s"
+                             f"  window: {rate.count}  {numbers['bytes_per_s'] or 0:.0f} B/s")
+                    if samples and samples[-1][0] < time.time_ns() - 5_000_000_000:
+                        samples.clear()  # nothing for 5 s: start over rather than report stale numbers
     except KeyboardInterrupt:
         pass
     except USER_ERRORS as exc:
@@ -148,10 +235,12 @@ def record(
     except USER_ERRORS as exc:
         raise _fail(exc) from None
     w = rec.writer
-    summary = {"out": str(out), "messages": w.messages, "bytes": w.bytes, "channels": w.channels,
+    summary = {"out": str(out), "format": fmt, "messages": w.messages, "wire_messages": w.wire_messages,
+               "foxglove_messages": w.messages - w.wire_messages, "bytes": w.bytes, "channels": w.channels,
                "frames": rec.frames, "wall_s": round(time.monotonic() - t0, 3), "interrupted": interrupted,
                "not_recorded": rec.notes}
-    _say(f"wrote {out}: {w.messages} messages ({w.bytes} bytes) on {w.channels} channels,"
+    _say(f"wrote {out}: {w.messages} messages ({w.wire_messages} wire, {w.messages - w.wire_messages} Foxglove;"
+         f" {w.bytes} bytes) on {w.channels} channels,"
          f" {rec.frames} frames in {summary['wall_s']:.1f} s", err=True)
     if as_json:
         _say(json.dumps(summary))
@@ -226,7 +315,9 @@ def view(
 def register(app: typer.Typer) -> None:
     """Add the tools' commands to aisc's app."""
     app.command("devices")(devices)
+    app.command("keys", help="The same as devices: robots, devices, every key with its type and rate.")(devices)
     app.command("echo")(echo)
+    app.command("hz")(hz)
     app.command("record")(record)
     app.command("replay")(replay)
     app.command("view")(view)

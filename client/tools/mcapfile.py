@@ -98,7 +98,8 @@ class RecordingWriter:
         self._schemas: dict[str, int] = {}  # message type -> schema id
         self._channels: dict[tuple[str, str | None, str], int] = {}  # (key, type, kind) -> channel id
         self._seq: dict[int, int] = {}
-        self.messages = 0
+        self.messages = 0  # every channel's
+        self.wire_messages = 0  # of which wire bytes (what a replay publishes)
         self.bytes = 0
         self._finished = False
         self._last_flush = time.monotonic()
@@ -157,6 +158,7 @@ class RecordingWriter:
         self._writer.add_message(cid, log_time=log_ns, data=payload,
                                  publish_time=publish_ns if publish_ns is not None else log_ns, sequence=seq)
         self.messages += 1
+        self.wire_messages += 1
         self.bytes += len(payload)
         self._flush_now()
 

@@ -105,7 +105,8 @@ def test_aisc_record_for_a_duration(tmp_path) -> None:
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output.strip().splitlines()[-1])
     keys = {r.key for r in read_recording(out)}
-    assert summary["frames"] > 5 and summary["messages"] == len(list(read_recording(out)))
+    assert summary["frames"] > 5 and summary["wire_messages"] == len(list(read_recording(out)))
+    assert summary["format"] == "both" and summary["foxglove_messages"] > summary["frames"]
     assert {"ais/sim/frame", "ais/sim/clock", "ais/pioneer/sonar/0/data", "ais/sim/req/map"} <= keys
 
 
