@@ -84,7 +84,9 @@ def _color(text: str) -> int:
 
 
 def _say(line: str) -> None:
-    typer.echo(line)
+    from ais.client.tools.progress import say
+
+    say(line)  # above a progress bar drawing on the same terminal, not into it
     sys.stdout.flush()
 
 

@@ -60,8 +60,16 @@ def _default_workers() -> int:
     return (os.cpu_count() or 1) + 1
 
 
+def _stop_word(ev: Progress) -> str:
+    """What a stopped population's line says: converged only when the criterion fired."""
+    if not ev.converged:
+        return ""
+    return "converged" if ev.stopped_by == "complete" else "stopped at the generation cap"
+
+
 class _Bars:
-    """One rich progress bar per population on stderr; one line per generation if not a terminal."""
+    """One rich progress bar per population on stderr, counting generations (a generation's
+    evaluations move it by fractions); one line per generation if not a terminal."""
 
     def __init__(self, n: int, cap: int, size: int, enabled: bool) -> None:
         self._progress = None
@@ -69,31 +77,34 @@ class _Bars:
         if not enabled:
             return
         from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+        from rich.progress import BarColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
         from rich.progress import Progress as RichProgress
 
         # The ETA is against the generation cap: a population that converges ends sooner.
         self._progress = RichProgress(
-            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+            TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[gens]}"), TimeElapsedColumn(),
             TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True), transient=False,
         )
         self._cap, self._size = cap, size
-        self._tasks = [self._progress.add_task(f"pop {p + 1}", total=cap * size) for p in range(n)]
+        self._tasks = [self._progress.add_task(f"pop {p + 1}", total=cap, gens=f"0/{cap} generations")
+                       for p in range(n)]
         self._progress.start()
 
     def __call__(self, ev: Progress) -> None:
         if self._progress is None:
             if ev.evaluated == 0 and ev.generation > 0 and (ev.pop, ev.generation) not in self._seen:
                 self._seen.add((ev.pop, ev.generation))
-                state = ", converged" if ev.converged else ""
+                state = f", {_stop_word(ev)}" if ev.converged else ""
                 typer.echo(f"population {ev.pop + 1}: generation {ev.generation} done,"
                            f" best t + c = {ev.best_cost:.1f}{state}", err=True)
             return
         best = "-" if ev.best_cost is None else f"{ev.best_cost:.1f}"
-        state = " converged" if ev.converged else ""
-        desc = f"pop {ev.pop + 1}  gen {ev.generation:>2}  best t+c {best:>7}{state}"
-        done = self._cap * self._size if ev.converged else ev.generation * self._size + ev.evaluated
-        self._progress.update(self._tasks[ev.pop], description=desc, completed=done)
+        state = f"  {_stop_word(ev)}" if ev.converged else ""
+        desc = f"pop {ev.pop + 1}  best t+c {best:>7}{state}"
+        # Generations done, and the running one's share of its evaluations; a stopped one is full.
+        done = float(self._cap) if ev.converged else min(self._cap, ev.generation + ev.evaluated / max(1, ev.size))
+        gens = f"{ev.generation}/{self._cap} generations" + ("" if ev.converged else f" ({ev.evaluated}/{ev.size})")
+        self._progress.update(self._tasks[ev.pop], description=desc, completed=done, gens=gens)
 
     def close(self) -> None:
         if self._progress is not None:

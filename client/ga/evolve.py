@@ -66,7 +66,8 @@ class Progress:
     evaluated: int  # robots of it evaluated so far
     size: int
     best_cost: float | None  # best cost of the last complete generation
-    converged: bool
+    converged: bool  # the population has stopped (by the criterion or at the cap)
+    stopped_by: str | None = None  # "complete" (the convergence criterion), "cap" (the generation limit), None
 
 
 @dataclass
@@ -284,7 +285,7 @@ def evolve(
         pop = ev.pops[p]
         progress(Progress(pop=p, generation=pop.generation, evaluated=evaluated, size=pop.size,
                           best_cost=pop.history[-1].best_cost if pop.history else None,
-                          converged=ev.converged_by[p] is not None))
+                          converged=ev.converged_by[p] is not None, stopped_by=ev.converged_by[p]))
 
     for p in range(config.populations):
         emit(p, 0)
