@@ -4,7 +4,8 @@
     aisc echo pioneer/sonar/0 --connect tcp/HOST:7447 [--count N] [--field ranges.3] [--json]
     aisc hz sim/frame --connect tcp/HOST:7447 [--window N] [--count N] [--json]
     aisc record --connect tcp/HOST:7447 --out run.mcap [--duration S] [--format both|foxglove|wire]
-    aisc replay run.mcap [--speed N] [--listen tcp/127.0.0.1:7447] [--clock auto|wall|sim]
+    aisc replay run.mcap [--speed N] [--listen tcp/127.0.0.1:7447] [--clock auto|wall|sim] [--loop] [--start S]
+                [--topics pioneer/sonar/0,sim/*]
     aisc view [run.mcap] [--connect tcp/HOST:7447] [--port 8080] [--host 127.0.0.1]
 
 Bad input prints one line naming it and exits with code 2; Ctrl-C ends a command cleanly
@@ -254,6 +255,11 @@ def replay(
     wait: Annotated[bool, typer.Option("--wait/--no-wait", help="start when a subscriber appears")] = True,
     inputs: Annotated[bool, typer.Option("--inputs", help="publish recorded commands and step requests too")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    loop: Annotated[bool, typer.Option("--loop", help="play again from the start until Ctrl-C")] = False,
+    start: Annotated[float, typer.Option("--start", help="(s) skip this much play time first")] = 0.0,
+    topics: Annotated[Optional[list[str]], typer.Option(
+        "--topics", help="publish only keys matching this key expression (repeatable, or comma-separated):"
+                         " pioneer/sonar/0, sim/*, **/data")] = None,
 ) -> None:
     """Publish a recording again on its keys with its timing, standing in for the server."""
     from ais.client.bus import Bus
@@ -273,10 +279,13 @@ def replay(
     try:
         with bus, warnings.catch_warnings():
             warnings.simplefilter("ignore")  # said once above
-            rp = Replay(recording, bus, speed=speed, clock=clock, inputs=inputs)  # type: ignore[arg-type]
+            exprs = [t.strip() for arg in topics or [] for t in arg.split(",") if t.strip()]
+            rp = Replay(recording, bus, speed=speed, clock=clock, inputs=inputs,  # type: ignore[arg-type]
+                        start_s=start, topics=exprs or None, loop=loop)
             world = p.world.world if p.world else "?"
             _say(f"replaying {recording} (world {world}, {p.messages} messages, {p.duration_s:.1f} s at x1,"
-                 f" {p.clock} clock) on {listen} at x{speed:g}", err=True)
+                 f" {p.clock} clock) on {listen} at x{speed:g}" + (f", from {start:g} s" if start else "")
+                 + (f", only {', '.join(exprs)}" if exprs else "") + (", looping" if loop else ""), err=True)
             try:
                 if wait:
                     _say("waiting for a subscriber (aisc echo, aisc view, a PlayerClient) ...", err=True)
@@ -288,7 +297,8 @@ def replay(
                 rp.stop()
     except USER_ERRORS as exc:
         raise _fail(exc) from None
-    summary = {"recording": str(recording), "published": rp.published, "wall_s": round(time.monotonic() - t0, 3)}
+    summary = {"recording": str(recording), "published": rp.published, "passes": rp.passes,
+               "wall_s": round(time.monotonic() - t0, 3)}
     _say(f"published {rp.published} samples in {summary['wall_s']:.1f} s", err=True)
     if as_json:
         _say(json.dumps(summary))

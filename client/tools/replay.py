@@ -14,10 +14,16 @@ simulated time, each step's samples going out together with its frame (the natur
 a lockstep recording, whose wall times are those of a world run as fast as the CPU allows);
 ``auto`` picks ``sim`` for a lockstep recording and ``wall`` otherwise. ``speed`` N plays N
 times faster; 0 plays as fast as the subscribers take it.
+
+As ``ros2 bag play`` does: ``start_s`` skips the first seconds of play time (the replies
+recorded before it still answer requests), ``topics`` publishes only the keys matching one of
+its key expressions (``pioneer/sonar/0``, ``sim/*``, ``**/data``), and ``loop`` plays the
+recording again from its start (or ``start_s``) until stopped.
 """
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -115,6 +121,25 @@ def plan(path: str | Path, clock: ClockMode = "auto") -> ReplayPlan:
     return ReplayPlan(info=info, world=world, replies=replies, messages=messages, duration_s=duration, clock=mode)
 
 
+def key_matcher(exprs: list[str] | None, prefix: str) -> "re.Pattern[str] | None":
+    """A pattern matching the full keys of Zenoh key expressions ``exprs`` (below ``prefix``
+    or full; ``*`` one segment, ``**`` any number; a device path means its data key);
+    None matches everything."""
+    if not exprs:
+        return None
+    from ais.client.tools.keys import resolve_key
+
+    keys = KeyLayout(prefix)
+    alts = []
+    for expr in exprs:
+        rel = resolve_key(expr, keys, None)
+        parts = []
+        for seg in f"{prefix}/{rel}".split("/"):
+            parts.append("(?:[^/]+(?:/[^/]+)*)?" if seg == "**" else "[^/]+" if seg == "*" else re.escape(seg))
+        alts.append("/".join(parts).replace("/(?:[^/]+(?:/[^/]+)*)?", "(?:/[^/]+)*"))
+    return re.compile("^(?:" + "|".join(alts) + ")$")
+
+
 class Replay:
     """Serves one recording on a Bus (normally a router that clients connect to).
 
@@ -124,9 +149,12 @@ class Replay:
     """
 
     def __init__(self, path: str | Path, bus: Bus, *, speed: float = 1.0, clock: ClockMode = "auto",
-                 inputs: bool = False) -> None:
+                 inputs: bool = False, start_s: float = 0.0, topics: list[str] | None = None,
+                 loop: bool = False) -> None:
         if not speed >= 0:
             raise ValueError(f"--speed {speed!r}: must be >= 0 (0: as fast as possible)")
+        if not start_s >= 0:
+            raise ValueError(f"--start {start_s!r}: must be >= 0 (seconds of play time to skip)")
         self.path = Path(path)
         self.plan = plan(self.path, clock)
         if self.plan.info.prefix != bus.keys.prefix:
@@ -137,6 +165,12 @@ class Replay:
         self.keys = bus.keys
         self.speed = float(speed)
         self.inputs = inputs
+        if start_s >= self.plan.duration_s and start_s > 0:
+            raise ValueError(f"--start {start_s:g}: the recording plays {self.plan.duration_s:.1f} s")
+        self.start_s = float(start_s)
+        self.loop = bool(loop)
+        self._match = key_matcher(topics, bus.keys.prefix)
+        self.passes = 0
         self._replies = dict(self.plan.replies)
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -189,22 +223,35 @@ class Replay:
         return False
 
     def run(self, on_progress: Callable[[float, float], None] | None = None) -> int:
-        """Publish the recording with its timing; returns the samples published."""
+        """Publish the recording with its timing (again and again with ``loop``); returns the
+        samples published."""
+        while not self._stop.is_set():
+            self._one_pass(on_progress)
+            self.passes += 1
+            if not self.loop:
+                break
+        return self.published
+
+    def _one_pass(self, on_progress: Callable[[float, float], None] | None) -> None:
         start = time.monotonic()
-        speed = self.speed
+        speed, skip, match = self.speed, self.start_s, self._match
         last_report = -1.0
         for t, rec in timed(read_recording(self.path), self.plan.clock, self.keys.sim_frame):
             if self._stop.is_set():
                 break
-            if speed > 0:
-                delay = start + t / speed - time.monotonic()
-                if delay > 0 and self._stop.wait(delay):
-                    break
             if rec.kind == KIND_REPLY:
                 with self._lock:
                     self._replies[rec.key] = rec.payload  # the world after a reset
                 continue
+            if t < skip:
+                continue
+            if speed > 0:
+                delay = start + (t - skip) / speed - time.monotonic()
+                if delay > 0 and self._stop.wait(delay):
+                    break
             if not self.inputs and self._is_input(rec.key):
+                continue
+            if match is not None and not match.match(rec.key):
                 continue
             self._publisher(rec.key).put(rec.payload)
             self.published += 1
@@ -213,7 +260,6 @@ class Replay:
                 on_progress(t, self.plan.duration_s)
         if on_progress is not None:
             on_progress(self.plan.duration_s, self.plan.duration_s)
-        return self.published
 
     def stop(self) -> None:
         """End :meth:`run` and :meth:`wait_for_subscriber` (from any thread)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import threading
+import time
 import warnings
 from collections import defaultdict
 from pathlib import Path
@@ -18,7 +19,7 @@ import pytest
 
 from ais.client.bus import Bus
 from ais.client.trial import TrialSpec, run_trial
-from ais.client.errors import RequestFailed
+from ais.client.errors import RequestFailed, ServerNotFound
 from ais.client.player import PlayerClient
 from ais.client.proxies import Position2dProxy
 from ais.client.tools.mcapfile import KIND_REPLY, RecordingError, RecordingTruncated, RecordingWriter, read_recording
@@ -263,3 +264,82 @@ def test_record_format_wire_or_foxglove_only(recording, tmp_path: Path) -> None:
                 list(read_recording(out))
     with pytest.raises(ValueError, match="--format 'ros': choose both, foxglove, wire"):
         RecordingWriter(tmp_path / "x.mcap", prefix="ais", source="test", format="ros")
+
+
+def _replayed(path: Path, n: int, **options) -> tuple[list, Replay]:
+    """The first ``n`` samples a subscriber gets from a replay of ``path`` with ``options``."""
+    endpoint = free_endpoint()
+    with Bus(None, listen=[endpoint], mode="router") as router:
+        replay = Replay(path, router, speed=0, **options)
+        with Bus(endpoint) as bus, bus.subscribe("**") as sub:
+            assert replay.wait_for_subscriber(10)
+            runner = threading.Thread(target=replay.run)
+            runner.start()
+            try:
+                got = list(sub.take(n, timeout_s=5))
+            finally:
+                replay.stop()
+                runner.join(10)
+    return got, replay
+
+
+def test_replay_start_topics_and_loop(recording) -> None:
+    path, _ = recording
+    frames = [r for r in _samples(path) if r.key == "ais/sim/frame"]
+    times = [decode(decode(f.payload, Frame).clock, _clock()).time_s for f in frames]
+    # --start: the first frame published is the first at or after 5 s of play time.
+    got, _ = _replayed(path, 3, start_s=5.0, topics=["sim/frame"])
+    first = decode(decode(got[0].payload, Frame).clock, _clock()).time_s
+    assert first == min(t for t in times if t >= 5.0 - 1e-9)
+    # --topics: only the matching keys, every one of their samples.
+    sonar = [r.payload for r in _samples(path) if r.key == "ais/pioneer/sonar/0/data"]
+    got, replay = _replayed(path, len(sonar) + 5, topics=["pioneer/sonar/0"])
+    assert {s.key for s in got} == {"ais/pioneer/sonar/0/data"} and [s.payload for s in got] == sonar
+    assert replay.published == len(sonar)
+    # --loop: the clock comes round again from the start.
+    got, replay = _replayed(path, len(frames) + 10, topics=["sim/frame"], loop=True)
+    seqs = [decode(decode(s.payload, Frame).clock, _clock()).seq for s in got]
+    assert len(seqs) == len(frames) + 10 and seqs[len(frames):] == [decode(decode(f.payload, Frame).clock, _clock()).seq
+                                                                    for f in frames[:10]]
+    with Bus(None, listen=[free_endpoint()], mode="router") as router:
+        with pytest.raises(ValueError, match="--start 1000: the recording plays"):
+            Replay(path, router, start_s=1000)
+
+
+def _clock():
+    from ais.proto.sim import Clock
+
+    return Clock
+
+
+def test_aisc_replay_command_takes_start_topics_and_loop(recording) -> None:
+    from typer.testing import CliRunner
+
+    from ais.client.cli import app
+
+    path, _ = recording
+    endpoint = free_endpoint()
+    result: list = []
+    args = ["replay", str(path), "--listen", endpoint, "--speed", "0", "--start", "5", "--topics",
+            "sim/frame,pioneer/ais/state", "--json"]
+    cmd = threading.Thread(target=lambda: result.append(CliRunner().invoke(app, args)))
+    cmd.start()
+    bus = None
+    for _ in range(100):  # until the replay listens
+        try:
+            bus = Bus(endpoint)
+            break
+        except ServerNotFound:
+            time.sleep(0.1)
+    assert bus is not None
+    with bus, bus.subscribe("**") as sub:
+        got = list(sub.take(None, timeout_s=3))
+    cmd.join(20)
+    res = result[0]
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.output.strip().splitlines()[-1])
+    assert summary["passes"] == 1 and summary["published"] == len(got) > 0
+    assert {s.key for s in got} == {"ais/sim/frame", "ais/pioneer/ais/state"}
+    assert "from 5 s, only sim/frame, pioneer/ais/state" in res.output
+    res = CliRunner().invoke(app, ["replay", str(path), "--start", "-1", "--no-wait"])
+    assert res.exit_code == 2 and "--start -1.0: must be >= 0" in res.output
