@@ -30,3 +30,11 @@ class ControllerState(Message):
     difference_rate: float = Field(ge=0, le=1, description="idiotypic difference rate e so far")
     selections: int = Field(ge=0, description="behaviour selections so far")
     collisions: int = Field(ge=0, description="onsets of antigens 6-8 so far")
+    behaviour_name: str = Field("", description="Table 1 name of behaviour_type, e.g. 'track the target'")
+    concentrations: list[float] = Field(
+        default_factory=list, description="antibody concentration c per set for the presented antigen (eq. 6), after"
+        " this selection's update; empty for the RL-only controller")
+    stimulation: list[float] = Field(
+        default_factory=list, description="stimulation alpha per set by the antigenic set (eq. 2); empty for RL-only")
+    suppression: list[float] = Field(
+        default_factory=list, description="suppression delta per set by the antigenic set (eq. 3); empty for RL-only")

@@ -28,6 +28,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+BEHAVIOUR_NAMES = {1: "wander one way", 2: "wander both ways", 3: "turn forwards", 4: "turn on the spot",
+                   5: "turn backwards", 6: "track the target"}
+"""Table 1's behaviour types 1-6 by name, for people (viewers, logs)."""
+
 import numpy as np
 
 from ais.client.controller.blobinfo import BlobInfo, Direction

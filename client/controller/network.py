@@ -38,6 +38,8 @@ class Selection:
     chosen: int  # set whose behaviour runs
     p2: np.ndarray | None = None  # (n,) new affinities (idiotypic only)
     concentration: np.ndarray | None = None  # (n,) c_im after the update (idiotypic only)
+    stimulation: np.ndarray | None = None  # (n,) alpha_i of eq. (2) (idiotypic only)
+    suppression: np.ndarray | None = None  # (n,) delta_i of eq. (3) (idiotypic only)
 
     @property
     def idiotypic_difference(self) -> bool:
@@ -140,7 +142,8 @@ class ImmuneNetwork:
         # stood before it (the pseudo code's block 9 before block 10).
         c_sel = c_new if pr.select_after_update else c_now
         chosen = _argmax(c_sel[:, m], self._rng)
-        sel = Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_sel[:, m].copy())
+        sel = Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_sel[:, m].copy(),
+                        stimulation=np.asarray(alpha, dtype=float).copy(), suppression=np.asarray(delta, dtype=float).copy())
         if sel.idiotypic_difference:
             self.differences += 1
         return sel

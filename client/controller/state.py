@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from ais.client.bus import Bus
+from ais.client.controller.behaviours import BEHAVIOUR_NAMES
 from ais.client.controller.main import MainModule
 from ais.proto import encode
 from ais.proto.controller import ControllerState
@@ -25,6 +26,9 @@ def controller_state(t: float, main: MainModule) -> ControllerState | None:
     btype = None
     if sel is not None:
         btype = int(main.genes.sets[sel.chosen][sel.m].T)
+    def floats(a) -> list[float]:
+        return [float(v) for v in a] if a is not None else []
+
     return ControllerState(
         time_s=max(0.0, float(t)),
         controller=main.kind,
@@ -37,6 +41,10 @@ def controller_state(t: float, main: MainModule) -> ControllerState | None:
         difference_rate=float(main.difference_rate),
         selections=int(main.selections),
         collisions=int(main.collisions),
+        behaviour_name=BEHAVIOUR_NAMES.get(btype, "") if btype is not None else "",
+        concentrations=floats(sel.concentration if sel is not None else None),
+        stimulation=floats(sel.stimulation if sel is not None else None),
+        suppression=floats(sel.suppression if sel is not None else None),
     )
 
 

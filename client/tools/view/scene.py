@@ -6,13 +6,17 @@ Shared by the live source and the recording player, so both pages draw the same 
 
 from __future__ import annotations
 
+import base64
 from typing import Any
 
+import cv2
 import msgpack
+import numpy as np
 from pydantic import BaseModel
 
 from ais.client.tools.messages import DecodeError, decode_payload
 from ais.proto.blobfinder import BlobfinderData
+from ais.proto.camera import CameraData
 from ais.proto.codec import dump
 from ais.proto.controller import ControllerState
 from ais.proto.ir import IrData
@@ -70,7 +74,7 @@ def frame_message(frame: Frame, states: dict[str, dict[str, Any]], *, key: str =
     robots: dict[str, dict[str, Any]] = {}
 
     def entry(name: str) -> dict[str, Any]:
-        return robots.setdefault(name, {"pose": None, "odom": None, "rangers": {}, "blobs": {},
+        return robots.setdefault(name, {"pose": None, "odom": None, "rangers": {}, "blobs": {}, "camera": {},
                                         "task": None, "ctl": states.get(name)})
 
     for name, task in clock.tasks.items():
@@ -96,6 +100,8 @@ def frame_message(frame: Frame, states: dict[str, dict[str, Any]], *, key: str =
         elif isinstance(msg, BlobfinderData):
             e["blobs"][f"{iface}/{index}"] = {"width": msg.width, "height": msg.height,
                                               "blobs": [dump(b) for b in msg.blobs]}
+        elif isinstance(msg, CameraData):
+            e["camera"][f"{iface}/{index}"] = camera_png(msg)
     for name, state in states.items():
         entry(name)["ctl"] = state
     return {"type": "frame", "t": clock.time_s, "seq": clock.seq, "robots": robots}
@@ -111,3 +117,21 @@ def state_body(payload: bytes, key: str) -> tuple[str, dict[str, Any]] | None:
         return None
     parts = key.split("/")
     return parts[-3], dump(msg)
+
+
+def camera_png(msg: CameraData) -> dict[str, Any]:
+    """A camera image for the page: its size and a PNG data URL (lossless, a few kB at 80 x 60)."""
+    shape = (msg.height, msg.width, 3) if msg.format == "rgb8" else (msg.height, msg.width)
+    img = np.frombuffer(msg.image, np.uint8).reshape(shape)
+    ok, png = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if img.ndim == 3 else img)
+    url = "data:image/png;base64," + base64.b64encode(png.tobytes()).decode("ascii") if ok else ""
+    return {"width": msg.width, "height": msg.height, "t": msg.stamp.time_s, "png": url}
+
+
+def history_point(state: dict[str, Any]) -> dict[str, Any]:
+    """What the page plots of one controller state: trial time, e, antigen, the chosen set,
+    and per set the concentration, stimulation and suppression for the presented antigen."""
+    return {"t": state["time_s"], "e": state["difference_rate"], "antigen": state["antigen"],
+            "set": state.get("chosen_set"), "type": state.get("behaviour_type"),
+            "c": state.get("concentrations") or [], "stim": state.get("stimulation") or [],
+            "supp": state.get("suppression") or []}

@@ -16,7 +16,14 @@ from ais.client.errors import ClientError
 from ais.client.tools.mcapfile import KIND_REPLY, RecordingInfo, read_recording
 from ais.client.tools.messages import DecodeError, decode_payload
 from ais.client.tools.replay import timed
-from ais.client.tools.view.scene import TRAIL_EVERY_S, frame_message, frame_pose, state_body, world_message
+from ais.client.tools.view.scene import (
+    TRAIL_EVERY_S,
+    frame_message,
+    frame_pose,
+    history_point,
+    state_body,
+    world_message,
+)
 from ais.proto import Interface, KeyLayout, decode, encode
 from ais.proto.position2d import GeomReq, Position2dGeom
 from ais.proto.ranger import RangerGeom, RangerGeomReq
@@ -63,6 +70,7 @@ class LiveSource:
         self._latest: dict[str, Any] | None = None  # for a page that connects now
         self._trail_new: dict[str, list[list[float]]] = {}
         self._states_now: dict[str, dict[str, Any]] = {}
+        self.history: dict[str, list[dict[str, Any]]] = {}  # per robot: every controller state seen
         self.trails = _Trails()
         self._stop = threading.Event()
         self.error: str | None = None
@@ -116,6 +124,13 @@ class LiveSource:
                 got_state = state_body(s.payload, s.key)
                 if got_state is not None:
                     self._states_now[got_state[0]] = got_state[1]
+                    with self._lock:
+                        hist = self.history.setdefault(got_state[0], [])
+                        point = history_point(got_state[1])
+                        if hist and point["t"] < hist[-1]["t"]:
+                            hist.clear()  # a new trial
+                        hist.append(point)
+                        del hist[:-TRAIL_CAP]
             if reset:
                 self._fetch_world()  # the world may have been rebuilt with another seed
             if newest is None:
@@ -136,7 +151,8 @@ class LiveSource:
         with self._lock:
             if self._world is None:
                 return None
-            return {**self._world, "trails": {k: list(v) for k, v in self.trails.points.items()}}, self._latest
+            return {**self._world, "trails": {k: list(v) for k, v in self.trails.points.items()},
+                    "history": {k: list(v) for k, v in self.history.items()}}, self._latest
 
     def take(self) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
         """(world message if it changed, newest frame message with the trail points since the
@@ -149,7 +165,9 @@ class LiveSource:
                 frame = {**frame, "trail": self._trail_new}
                 self._trail_new = {}
         if world is not None:
-            world = {**world, "trails": {k: list(v) for k, v in self.trails.points.items()}}
+            with self._lock:
+                world = {**world, "trails": {k: list(v) for k, v in self.trails.points.items()},
+                         "history": {k: list(v) for k, v in self.history.items()}}
         return world, frame
 
     def close(self) -> None:
@@ -175,6 +193,7 @@ class RecordingSource:
         self.worlds: list[dict[str, Any]] = []
         replies: dict[str, bytes] = {}
         states: dict[str, dict[str, Any]] = {}
+        self.history: dict[str, list[dict[str, Any]]] = {}
         trails = _Trails()
         world_dirty = True
         for t, rec in timed(iter(records), "sim", self.keys.sim_frame):
@@ -186,6 +205,8 @@ class RecordingSource:
                 got = state_body(rec.payload, rec.key)
                 if got is not None:
                     states = {**states, got[0]: got[1]}
+                    # Plotted against play time, so that the page shows what happened up to now.
+                    self.history.setdefault(got[0], []).append({**history_point(got[1]), "play_t": t})
                 continue
             if rec.key != self.keys.sim_frame:
                 continue
@@ -234,7 +255,7 @@ class RecordingSource:
     def world(self, i: int) -> dict[str, Any]:
         """The world message in force at step ``i``, with the recording's length and trails."""
         return {**self.worlds[self._world_of[i]], "duration": self.duration_s, "trails": self.trails,
-                "recording": self.path.name, "world_index": self._world_of[i]}
+                "history": self.history, "recording": self.path.name, "world_index": self._world_of[i]}
 
     def world_index(self, i: int) -> int:
         """Which world step ``i`` belongs to (changes at a reset)."""
