@@ -168,8 +168,13 @@ def test_the_recording_page_plots_the_network_and_names_behaviours(page, tmp_pat
                       " document.getElementById('slider').dispatchEvent(new Event('input'))")
         page.wait_for_function("window.aisView.frame.play_t >= 19.9 && window.aisView.plots.pioneer", timeout=10_000)
         plots = page.evaluate("window.aisView.plots.pioneer")
-        states = len(source.history["pioneer"])
-        assert plots["sets"] == 5 and plots["c"] == 5 * states and plots["e"] == states > 3
+        history = source.history["pioneer"]
+        states = len(history)
+        # c per set for the antigen presented now, at each of its presentations; e at every selection.
+        now = history[-1]["antigen"]
+        assert plots["antigen"] == now and plots["sets"] == 5
+        assert plots["c"] == 5 * sum(1 for h in history if h["antigen"] == now) > 0 and plots["e"] == states > 3
+        assert f"for antigen {now}" in page.inner_text(f"#plot-c-title-pioneer")
         # The behaviour's type has its Table 1 name beside its number.
         ctl = page.evaluate("window.aisView.frame.robots.pioneer.ctl")
         panel = page.inner_text("#panel")

@@ -350,8 +350,8 @@ function panel() {
     out.push(`<h3 style="color:${robotColor(name)}">${name}</h3><table>${rows.join("")}</table>`);
     for (const [dev, ranges] of Object.entries(r.rangers || {})) out.push(`<div class="dev">${dev} (m)</div>${rangesGrid(ranges)}`);
     if ((view.history[name] || []).length || c) {
-      out.push(`<div class="dev">concentration c per set, presented antigen</div><canvas class="plot" id="plot-c-${name}" width="340" height="120"></canvas>`);
-      out.push(`<div class="dev">stimulation &alpha; (solid) and suppression &delta; (dashed) per set</div><canvas class="plot" id="plot-s-${name}" width="340" height="100"></canvas>`);
+      out.push(`<div class="dev" id="plot-c-title-${name}">concentration c per set</div><canvas class="plot" id="plot-c-${name}" width="340" height="120"></canvas>`);
+      out.push(`<div class="dev" id="plot-s-title-${name}">stimulation and suppression per set</div><canvas class="plot" id="plot-s-${name}" width="340" height="100"></canvas>`);
       out.push(`<div class="dev">idiotypic difference rate e</div><canvas class="plot" id="plot-e-${name}" width="340" height="80"></canvas>`);
     }
     const cams = new Set([...Object.keys(r.blobs || {}).map((d) => d.split("/")[1]), ...Object.keys(view.cameras).filter((k) => k.startsWith(name + "/")).map((k) => k.split("/")[2])]);
@@ -425,6 +425,7 @@ function plot(el, series, { xmax, ymin, ymax, yfmt = (v) => fmt(v, 2), limit = n
     const now = view.frame ? Math.max(tl, view.frame.t) : tl;
     g.lineTo(X(Math.min(now, xmax)), Y(s.pts[s.pts.length - 1][1])); // the value holds until the next selection
     g.stroke(); g.setLineDash([]);
+    if (s.pts.length < 400) { g.fillStyle = s.color; for (const [t, v] of s.pts) g.fillRect(X(t) - 1, Y(v) - 1, 2, 2); }
     n += s.pts.length;
   }
   return n;
@@ -434,12 +435,20 @@ function plots(name) {
   const h = historyUpTo(name);
   const lim = limitS();
   const tNow = h.length ? h[h.length - 1].t : 0;
-  const xmax = Math.max(10, tNow * 1.1, view.frame ? view.frame.t : 0);
-  const sets = Math.max(0, ...h.map((p) => p.c.length));
+  const xmax = Math.max(10, tNow, view.frame ? view.frame.t : 0) * 1.02;
+  // c, alpha and delta are per antigen: follow the antigen presented now through the trial
+  // (mixing antigens would jump at every presentation).
+  const antigen = h.length ? h[h.length - 1].antigen : null;
+  const ha = h.filter((p) => p.antigen === antigen);
+  const sets = Math.max(0, ...ha.map((p) => p.c.length));
   const series = (key, dash) => Array.from({ length: sets }, (_, i) => ({
     color: SET_COLORS[i % SET_COLORS.length], dash, label: `set ${i + 1}`,
-    pts: h.filter((p) => p[key].length > i).map((p) => [p.t, p[key][i]]) }));
-  const out = { c: 0, s: 0, e: 0, sets };
+    pts: ha.filter((p) => p[key].length > i).map((p) => [p.t, p[key][i]]) }));
+  const out = { c: 0, s: 0, e: 0, sets, antigen };
+  const title = $(`plot-c-title-${name}`), stitle = $(`plot-s-title-${name}`);
+  const an = antigen !== null ? `antigen ${antigen}` : "the presented antigen";
+  if (title) title.textContent = `concentration c per set for ${an}, at each of its presentations`;
+  if (stitle) stitle.innerHTML = `stimulation &alpha; (solid) and suppression &delta; (dashed) per set for ${an}`;
   const pc = $(`plot-c-${name}`), ps = $(`plot-s-${name}`), pe = $(`plot-e-${name}`);
   if (pc) {
     const cs = series("c");
