@@ -30,21 +30,22 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import foxglove.messages as fm
+import msgpack
 from pydantic import BaseModel
 
 from ais.client.tools.messages import DecodeError, decode_payload, message_types
 from ais.proto import KeyLayout
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.camera import CameraData
-from ais.proto.codec import dump, message_name
+from ais.proto.codec import SCHEMA_VERSION, dump, from_body, message_name
 from ais.proto.controller import ControllerState
 from ais.proto.ir import IrData
 from ais.proto.position2d import Position2dData
 from ais.proto.ranger import RangerGeom
-from ais.proto.sim import Clock, Frame, SegmentKind, StepReq, TimeMode, WorldInfo, WorldMap
+from ais.proto.sim import SegmentKind, StepReq, TaskState, TimeMode, WorldInfo, WorldMap
 from ais.proto.sonar import SonarData
 
 MESSAGE_ENCODING_PROTOBUF = "protobuf"
@@ -56,6 +57,35 @@ _LINE_M = {SegmentKind.WALL: 0.03, SegmentKind.OBSTACLE: 0.03, SegmentKind.BLOCK
 
 Sink = Callable[[str, str, str, str, bytes, bytes, int], None]
 """(topic, message encoding, schema name, schema encoding, schema data, message, log ns)."""
+
+
+class _Blob(NamedTuple):
+    left: int
+    right: int
+    top: int
+    bottom: int
+    color: int
+    area: int
+
+
+def _envelope(payload: Any) -> tuple[str, dict[str, Any]] | None:
+    """(type name, body) of a wire envelope of this schema version, unvalidated; None if it is not one."""
+    if not isinstance(payload, (bytes, bytearray)):
+        return None
+    try:
+        env = msgpack.unpackb(payload, raw=False)
+    except Exception:  # msgpack raises several unrelated types
+        return None
+    if not isinstance(env, dict) or env.get("v") != SCHEMA_VERSION or not isinstance(env.get("t"), str) \
+            or not isinstance(env.get("b"), dict):
+        return None
+    return env["t"], env["b"]
+
+
+def _body(payload: Any, name: str) -> dict[str, Any] | None:
+    """The body of an envelope of type ``name``, or None."""
+    env = _envelope(payload)
+    return env[1] if env is not None and env[0] == name else None
 
 
 def _ts(ns: int) -> fm.Timestamp:
@@ -119,6 +149,7 @@ class FoxgloveChannels:
         self._now_ns = 0  # log time of the newest frame (lockstep)
         self._schemas: dict[str, tuple[str, str, bytes]] = {}
         self._json_schemas: dict[type, tuple[str, str, bytes]] = {}
+        self._types: dict[str, type[BaseModel] | None] = {}
         self.messages = 0
         self.skipped = 0  # samples that did not decode (kept in the wire channels only)
 
@@ -128,10 +159,9 @@ class FoxgloveChannels:
         """The log time of a message that arrived at ``wall_ns``: simulated in lockstep."""
         return self._now_ns if self.lockstep else wall_ns
 
-    def _frame_time(self, clock: Clock, wall_ns: int) -> int:
+    def _frame_time(self, t: float, wall_ns: int) -> int:
         if not self.lockstep:
             return wall_ns
-        t = clock.time_s
         if self._last_t is not None and t < self._last_t:  # a reset: carry on after the last trial
             self._offset_s += self._last_t + self._period_s
         self._last_t = t
@@ -150,13 +180,22 @@ class FoxgloveChannels:
         self.messages += 1
 
     def _json(self, topic: str, msg: BaseModel, log_ns: int) -> None:
-        cls = type(msg)
+        self._json_body(topic, type(msg), dump(msg), log_ns)
+
+    def _json_body(self, topic: str, cls: type[BaseModel], body: Any, log_ns: int) -> None:
+        """A message as JSON from its body (``cls`` gives the schema); a body JSON cannot
+        carry (NaN, infinities, bytes) is skipped and counted."""
         schema = self._json_schemas.get(cls)
         if schema is None:
             # A registered message by its wire name; a part of one (TaskState, of a Clock) by its class's.
             name = message_name(cls) if cls in message_types().values() else cls.__name__
             schema = self._json_schemas[cls] = (name, "jsonschema", json.dumps(json_schema(cls)).encode())
-        self._sink(topic, MESSAGE_ENCODING_JSON, *schema, json.dumps(dump(msg)).encode(), log_ns)
+        try:
+            data = json.dumps(body, allow_nan=False, separators=(",", ":")).encode()
+        except (TypeError, ValueError):
+            self.skipped += 1
+            return
+        self._sink(topic, MESSAGE_ENCODING_JSON, *schema, data, log_ns)
         self.messages += 1
 
     # ---- input -----------------------------------------------------------------------
@@ -203,57 +242,78 @@ class FoxgloveChannels:
                 self._json(rel, msg, now)
 
     def _frame(self, key: str, payload: bytes, wall_ns: int) -> None:
-        try:
-            frame = decode_payload(payload, key=key)
-            assert isinstance(frame, Frame)
-            clock = decode_payload(frame.clock, key=f"{key} (clock)")
-            assert isinstance(clock, Clock)
-        except (DecodeError, AssertionError):
+        # Bodies straight from msgpack, validated but never turned into models and dumped
+        # again: this runs for every frame of a trial on the recorder's thread (8053 frames
+        # for the README's trial; the model round trip took five times as long). A body that
+        # is not what its type says is skipped and counted, never written.
+        got = _body(payload, "sim.frame")
+        clock = _body(got["clock"], "sim.clock") if got is not None and isinstance(got.get("clock"), bytes) else None
+        if got is None or clock is None or not isinstance(got.get("data"), dict):
             self.skipped += 1
             return
-        if clock.refused:
+        if clock.get("refused"):
             return  # the world did not move
-        now = self._frame_time(clock, wall_ns)
+        try:
+            now = self._frame_time(float(clock["time_s"]), wall_ns)
+            tasks = dict(clock.get("tasks") or {})
+        except (KeyError, TypeError, ValueError):
+            self.skipped += 1
+            return
         ts = _ts(now)
-        for robot, task in clock.tasks.items():
-            p = task.pose
-            self._proto("/tf", fm.FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=robot,
-                                                 translation=fm.Vector3(x=p.x, y=p.y, z=0.0), rotation=_yaw_q(p.yaw)),
-                        now)
-            self._proto(f"/{robot}/pose", fm.PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=_pose(p.x, p.y, p.yaw)),
-                        now)
-            self._json(f"/{robot}/task", task, now)
-        for path, data in frame.data.items():
+        for robot, task in tasks.items():
             try:
-                msg = decode_payload(data, key=f"{key} (data of {path})")
-            except DecodeError:
+                from_body(TaskState, task)
+                p = task["pose"]
+                x, y, yaw = float(p["x"]), float(p["y"]), float(p["yaw"])
+            except (KeyError, TypeError, ValueError):
                 self.skipped += 1
                 continue
-            self._device(path, msg, now, has_world=bool(clock.tasks))
+            self._proto("/tf", fm.FrameTransform(timestamp=ts, parent_frame_id=WORLD_FRAME, child_frame_id=robot,
+                                                 translation=fm.Vector3(x=x, y=y, z=0.0), rotation=_yaw_q(yaw)), now)
+            self._proto(f"/{robot}/pose", fm.PoseInFrame(timestamp=ts, frame_id=WORLD_FRAME, pose=_pose(x, y, yaw)), now)
+            self._json_body(f"/{robot}/task", TaskState, task, now)
+        for path, data in got["data"].items():
+            try:
+                self._device(str(path), data, now, has_world=bool(tasks))
+            except (KeyError, TypeError, ValueError, IndexError, AttributeError):
+                self.skipped += 1
 
-    def _device(self, path: str, msg: BaseModel, now: int, *, has_world: bool) -> None:
+    def _device(self, path: str, payload: bytes, now: int, *, has_world: bool) -> None:
+        env = _envelope(payload)
+        if env is None:
+            self.skipped += 1
+            return
+        name, b = env
+        cls = message_types().get(name) if name not in self._types else self._types[name]
+        self._types[name] = cls
+        if cls is None:
+            self.skipped += 1
+            return
+        from_body(cls, b)  # validated (ValueError: skipped), so no channel carries what its schema refuses
         robot = path.split("/", 1)[0]
         ts = _ts(now)
-        if isinstance(msg, CameraData):
-            bpp = 3 if msg.format == "rgb8" else 1
-            self._proto(f"/{path}", fm.RawImage(timestamp=ts, frame_id=f"{robot}/camera", width=msg.width,
-                                                height=msg.height, encoding=msg.format, step=msg.width * bpp,
-                                                data=msg.image), now)
+        if cls is CameraData:
+            bpp = 3 if b["format"] == "rgb8" else 1
+            w, h, img = int(b["width"]), int(b["height"]), bytes(b["image"])
+            if len(img) != w * h * bpp:
+                raise ValueError("image size")
+            self._proto(f"/{path}", fm.RawImage(timestamp=ts, frame_id=f"{robot}/camera", width=w, height=h,
+                                                encoding=b["format"], step=w * bpp, data=img), now)
             return  # bytes: no JSON view
-        self._json(f"/{path}/data", msg, now)
-        if isinstance(msg, Position2dData):
-            self._proto(f"/{robot}/odom", fm.PoseInFrame(timestamp=ts, frame_id=ODOM_FRAME,
-                                                         pose=_pose(msg.px, msg.py, msg.pa)), now)
+        self._json_body(f"/{path}/data", cls, b, now)
+        if cls is Position2dData:
+            px, py, pa = float(b["px"]), float(b["py"]), float(b["pa"])
+            self._proto(f"/{robot}/odom", fm.PoseInFrame(timestamp=ts, frame_id=ODOM_FRAME, pose=_pose(px, py, pa)), now)
             if not has_world:  # no ground truth: the robot's frame hangs off its odometry
                 self._proto("/tf", fm.FrameTransform(
                     timestamp=ts, parent_frame_id=ODOM_FRAME, child_frame_id=robot,
-                    translation=fm.Vector3(x=msg.px, y=msg.py, z=0.0), rotation=_yaw_q(msg.pa)), now)
-        elif isinstance(msg, (SonarData, IrData)):
+                    translation=fm.Vector3(x=px, y=py, z=0.0), rotation=_yaw_q(pa)), now)
+        elif cls is SonarData or cls is IrData:
             geom = self.geoms.get(path)
             if geom is not None:
-                self._proto(f"/{path}", self._cones(path, robot, geom, list(msg.ranges), ts), now)
-        elif isinstance(msg, BlobfinderData):
-            self._proto(f"/{path}/annotations", self._blob_boxes(msg, ts), now)
+                self._proto(f"/{path}", self._cones(path, robot, geom, [float(r) for r in b["ranges"]], ts), now)
+        elif cls is BlobfinderData:
+            self._proto(f"/{path}/annotations", self._blob_boxes(b["blobs"], ts), now)
 
     # ---- drawings --------------------------------------------------------------------
 
@@ -299,9 +359,10 @@ class FoxgloveChannels:
             fm.TriangleListPrimitive(points=pts, color=_color(0x40A0FF, 0.35))])
         return fm.SceneUpdate(entities=[entity])
 
-    def _blob_boxes(self, msg: BlobfinderData, ts: fm.Timestamp) -> fm.ImageAnnotations:
+    def _blob_boxes(self, blobs: list[dict[str, Any]], ts: fm.Timestamp) -> fm.ImageAnnotations:
         boxes, labels = [], []
-        for b in msg.blobs:
+        for d in blobs:
+            b = _Blob(int(d["left"]), int(d["right"]), int(d["top"]), int(d["bottom"]), int(d["color"]), int(d["area"]))
             corners = [(b.left, b.top), (b.right + 1, b.top), (b.right + 1, b.bottom + 1), (b.left, b.bottom + 1)]
             boxes.append(fm.PointsAnnotation(timestamp=ts, type=fm.PointsAnnotationType.LineLoop,
                                              points=[fm.Point2(x=float(x), y=float(y)) for x, y in corners],

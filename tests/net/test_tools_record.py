@@ -343,3 +343,26 @@ def test_aisc_replay_command_takes_start_topics_and_loop(recording) -> None:
     assert "from 5 s, only sim/frame, pioneer/ais/state" in res.output
     res = CliRunner().invoke(app, ["replay", str(path), "--start", "-1", "--no-wait"])
     assert res.exit_code == 2 and "--start -1.0: must be >= 0" in res.output
+
+
+def test_foxglove_conversion_skips_forged_payloads_and_keeps_the_rest(recording) -> None:
+    from ais.client.tools.foxglove import FoxgloveChannels
+
+    path, _ = recording
+    out: list[tuple[str, bytes]] = []
+    fox = FoxgloveChannels(lambda topic, enc, sname, senc, sdata, data, log_ns: out.append((topic, data)))
+    recs = list(read_recording(path))
+    for r in recs[:40]:
+        (fox.reply if r.kind == KIND_REPLY else fox.sample)(r.key, r.payload, r.log_ns)
+    good = len(out)
+    frame = next(r for r in recs if r.key == "ais/sim/frame")
+    env = msgpack.unpackb(frame.payload)
+    sonar = msgpack.unpackb(env["b"]["data"]["pioneer/sonar/0"])
+    sonar["b"]["ranges"] = "far"
+    env["b"]["data"]["pioneer/sonar/0"] = msgpack.packb(sonar)
+    bad_version = dict(env, v=99)
+    for payload in (b"\x00not msgpack", msgpack.packb(bad_version), msgpack.packb(env)):
+        fox.sample("ais/sim/frame", payload, 0)
+    assert fox.skipped == 3  # the whole frame twice, the forged sonar once
+    after = [t for t, _ in out[good:]]
+    assert "/pioneer/sonar/0" not in after and "/pioneer/sonar/0/data" not in after and "/pioneer/pose" in after and "/pioneer/position2d/0/data" in after
