@@ -50,3 +50,16 @@ def test_run_status_lines_start_on_their_own_line_above_the_bar() -> None:
     for i in starts:
         before = text[max(0, i - 4):i]
         assert before.endswith("\n") or before.endswith("\x1b[2K"), repr(text[max(0, i - 80):i + 20])
+
+
+def test_evolve_bars_count_generations_and_say_the_cap_stopped_it(tmp_path: Path) -> None:
+    text = _run_on_a_terminal(["evolve", "--populations", "1", "--size", "2", "--generations", "2", "--time-limit", "5",
+                               "--workers", "1", "--out", str(tmp_path / "g.txt")])
+    plain = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", text)
+    assert "2/2 generations" in plain and "stopped at the generation cap" in plain, plain[-1500:]
+    assert "converged" not in plain  # in 5 s no e-puck reaches the goal: the criterion cannot fire
+    # Without a terminal: one line per finished generation, saying the same.
+    out = subprocess.run([AISC, "evolve", "--populations", "1", "--size", "2", "--generations", "1", "--time-limit", "5",
+                          "--workers", "1", "--out", str(tmp_path / "g1.txt")], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "population 1: generation 1 done, best t + c = " in out.stderr and "stopped at the generation cap" in out.stderr
