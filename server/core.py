@@ -330,15 +330,21 @@ class DeviceServer:
         self.stats.decode_errors += 1
         self.badlog.warning(str(exc), kind=f"{exc.key}: {exc.kind}")  # e.g. one key's NaN speeds
 
-    def stop_base(self, addr: DeviceAddr, why: str) -> None:
-        """Stop one base now (watchdog, its controller left); a failing driver is logged."""
+    def stop_base(self, addr: DeviceAddr, why: str, *, routine: bool = False) -> None:
+        """Stop one base now (watchdog, its controller left); a failing driver is logged.
+
+        ``routine``: the stop a release asks for, logged at info level (a warning otherwise).
+        """
         try:
             self.host.command(addr, STOP)
         except Exception as exc:
             log.warning("stopping %s (%s): %s", addr, why, exc)
             return
         self.watchdog.forget(addr)
-        self.badlog.warning(f"{addr} stopped: {why}", kind="watchdog")
+        if routine:
+            log.info("%s stopped: %s", addr, why)
+        else:
+            self.badlog.warning(f"{addr} stopped: {why}", kind="watchdog")
 
     # ---- clients arriving and leaving ---------------------------------------------------------
 
@@ -428,7 +434,7 @@ class DeviceServer:
             ok, grant = table.release(addr, self._grant), ""
             why = "" if ok else f"a release must carry the holder's grant; {table.describe(table.holder_of(addr))} holds it"
             if ok and held:
-                self.stop_base(addr, "its controller released control")
+                self.stop_base(addr, "its controller released control", routine=True)
                 self.host.release_control(addr)  # a real base's motors go off
         if why:
             self.badlog.warning(f"{addr}: control {'take' if req.take else 'release'} refused: {why}",

@@ -7,7 +7,9 @@ hooks ``aisc run --record`` attaches, the ``mcap`` package's reader, jsonschema.
 from __future__ import annotations
 
 import json
+import math
 import threading
+import time
 import warnings
 from collections import defaultdict
 from pathlib import Path
@@ -17,10 +19,10 @@ import pytest
 
 from ais.client.bus import Bus
 from ais.client.trial import TrialSpec, run_trial
-from ais.client.errors import RequestFailed
+from ais.client.errors import RequestFailed, ServerNotFound
 from ais.client.player import PlayerClient
 from ais.client.proxies import Position2dProxy
-from ais.client.tools.mcapfile import KIND_REPLY, RecordingTruncated, RecordingWriter, read_recording
+from ais.client.tools.mcapfile import KIND_REPLY, RecordingError, RecordingTruncated, RecordingWriter, read_recording
 from ais.client.tools.messages import jsonable
 from ais.client.tools.replay import Replay
 from ais.client.tools.trialhooks import trial_hooks
@@ -99,6 +101,8 @@ def test_the_mcap_reader_opens_it_and_its_schemas_validate_its_messages(recordin
         validators: dict[int, object] = {}
         checked: dict[str, int] = defaultdict(int)
         for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.metadata.get("kind") == "foxglove":
+                continue  # Foxglove's channels: test_foxglove_reads_every_message_of_the_trial
             assert channel.message_encoding == "msgpack"
             assert schema is not None and schema.encoding == "jsonschema", channel.topic
             if schema.id not in validators:
@@ -173,3 +177,192 @@ def _map_req():
     from ais.proto.sim import MapReq
 
     return MapReq()
+
+
+def test_foxglove_reads_every_message_of_the_trial_and_its_poses_are_the_trials(recording) -> None:
+    """An independent reader (mcap + mcap-protobuf-support's decoder with the file's own
+    descriptor sets, jsonschema) decodes every Foxglove message of the recorded trial."""
+    jsonschema = pytest.importorskip("jsonschema")
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    path, result = recording
+    protobuf = DecoderFactory()
+    decoders: dict[int, object] = {}
+    validators: dict[int, object] = {}
+    by_topic: dict[str, list] = defaultdict(list)
+    schemas: dict[str, str] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        stats = reader.get_summary().statistics
+        wire = 0
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            if channel.message_encoding == "msgpack":
+                wire += 1
+                continue
+            schemas[channel.topic] = schema.name
+            if channel.message_encoding == "protobuf":
+                assert schema.encoding == "protobuf" and schema.name.startswith("foxglove."), channel.topic
+                if schema.id not in decoders:
+                    decoders[schema.id] = protobuf.decoder_for("protobuf", schema)
+                msg = decoders[schema.id](message.data)
+            else:
+                assert (channel.message_encoding, schema.encoding) == ("json", "jsonschema"), channel.topic
+                if schema.id not in validators:
+                    spec = json.loads(schema.data)
+                    jsonschema.Draft202012Validator.check_schema(spec)
+                    assert "$ref" not in schema.data.decode()  # inlined: Foxglove lists every field
+                    validators[schema.id] = jsonschema.Draft202012Validator(spec)
+                msg = json.loads(message.data)
+                validators[schema.id].validate(msg)
+            by_topic[channel.topic].append((message.log_time, msg))
+    assert sum(len(v) for v in by_topic.values()) + wire == stats.message_count
+    assert {
+        "/tf": "foxglove.FrameTransform", "/pioneer/pose": "foxglove.PoseInFrame", "/pioneer/odom": "foxglove.PoseInFrame",
+        "/world": "foxglove.SceneUpdate", "/pioneer/sonar/0": "foxglove.SceneUpdate",
+        "/pioneer/blobfinder/0/annotations": "foxglove.ImageAnnotations", "/pioneer/ais/state": "controller.state",
+        "/pioneer/position2d/0/data": "position2d.data", "/pioneer/sonar/0/data": "sonar.data",
+        "/pioneer/task": "TaskState", "/pioneer/position2d/0/cmd": "position2d.cmd",
+    }.items() <= schemas.items()
+    # Lockstep: one simulated timeline from 0 to the trial's end, for every channel.
+    assert stats.message_start_time == 0
+    assert stats.message_end_time == pytest.approx(result.time_s * 1e9, abs=0.11e9)
+    # The poses Foxglove shows are the trial's (its trajectory: ground truth every TRAJECTORY_EVERY_S).
+    poses = {round(t / 1e9, 6): (m.pose.position.x, m.pose.position.y, m.timestamp.seconds + m.timestamp.nanos / 1e9)
+             for t, m in by_topic["/pioneer/pose"]}
+    assert len(result.trajectory) >= 5
+    for t, x, y in result.trajectory:
+        px, py, stamp = poses[round(t, 6)]
+        assert (px, py) == (x, y) and stamp == pytest.approx(t)
+    tf = by_topic["/tf"][-1][1]
+    assert (tf.parent_frame_id, tf.child_frame_id) == ("world", "pioneer")
+    assert math.isclose(tf.rotation.z ** 2 + tf.rotation.w ** 2, 1.0)
+    # The sonar cones have one triangle per transducer, in the robot's frame.
+    cone = by_topic["/pioneer/sonar/0"][-1][1].entities[0]
+    assert cone.frame_id == "pioneer" and len(cone.triangles[0].points) == 16 * 3
+    world = by_topic["/world"][0][1].entities[0]
+    assert world.frame_id == "world" and sum(len(line.points) for line in world.lines) >= 8
+    states = [m for _, m in by_topic["/pioneer/ais/state"]]
+    assert len(states) >= result.selections and states[-1]["selections"] == result.selections
+
+
+def test_record_format_wire_or_foxglove_only(recording, tmp_path: Path) -> None:
+    path, _ = recording
+    full = list(read_recording(path, ))
+    for fmt, wire, fox in (("wire", True, False), ("foxglove", False, True)):
+        out = tmp_path / f"{fmt}.mcap"
+        with RecordingWriter(out, prefix="ais", source="test", format=fmt) as w:
+            for rec in full:
+                w.add(rec.key, rec.payload, rec.log_ns, rec.publish_ns, kind=rec.kind)
+        from mcap.reader import make_reader
+
+        with open(out, "rb") as f:
+            encodings = {c.message_encoding for c in make_reader(f).get_summary().channels.values()}
+        assert ("msgpack" in encodings) is wire and ("protobuf" in encodings) is fox
+        if fox:
+            with pytest.raises(RecordingError, match="Foxglove channels only"):
+                list(read_recording(out))
+    with pytest.raises(ValueError, match="--format 'ros': choose both, foxglove, wire"):
+        RecordingWriter(tmp_path / "x.mcap", prefix="ais", source="test", format="ros")
+
+
+def _replayed(path: Path, n: int, **options) -> tuple[list, Replay]:
+    """The first ``n`` samples a subscriber gets from a replay of ``path`` with ``options``."""
+    endpoint = free_endpoint()
+    with Bus(None, listen=[endpoint], mode="router") as router:
+        replay = Replay(path, router, speed=0, **options)
+        with Bus(endpoint) as bus, bus.subscribe("**") as sub:
+            assert replay.wait_for_subscriber(10)
+            runner = threading.Thread(target=replay.run)
+            runner.start()
+            try:
+                got = list(sub.take(n, timeout_s=5))
+            finally:
+                replay.stop()
+                runner.join(10)
+    return got, replay
+
+
+def test_replay_start_topics_and_loop(recording) -> None:
+    path, _ = recording
+    frames = [r for r in _samples(path) if r.key == "ais/sim/frame"]
+    times = [decode(decode(f.payload, Frame).clock, _clock()).time_s for f in frames]
+    # --start: the first frame published is the first at or after 5 s of play time.
+    got, _ = _replayed(path, 3, start_s=5.0, topics=["sim/frame"])
+    first = decode(decode(got[0].payload, Frame).clock, _clock()).time_s
+    assert first == min(t for t in times if t >= 5.0 - 1e-9)
+    # --topics: only the matching keys, every one of their samples.
+    sonar = [r.payload for r in _samples(path) if r.key == "ais/pioneer/sonar/0/data"]
+    got, replay = _replayed(path, len(sonar) + 5, topics=["pioneer/sonar/0"])
+    assert {s.key for s in got} == {"ais/pioneer/sonar/0/data"} and [s.payload for s in got] == sonar
+    assert replay.published == len(sonar)
+    # --loop: the clock comes round again from the start.
+    got, replay = _replayed(path, len(frames) + 10, topics=["sim/frame"], loop=True)
+    seqs = [decode(decode(s.payload, Frame).clock, _clock()).seq for s in got]
+    assert len(seqs) == len(frames) + 10 and seqs[len(frames):] == [decode(decode(f.payload, Frame).clock, _clock()).seq
+                                                                    for f in frames[:10]]
+    with Bus(None, listen=[free_endpoint()], mode="router") as router:
+        with pytest.raises(ValueError, match="--start 1000: the recording plays"):
+            Replay(path, router, start_s=1000)
+
+
+def _clock():
+    from ais.proto.sim import Clock
+
+    return Clock
+
+
+def test_aisc_replay_command_takes_start_topics_and_loop(recording) -> None:
+    from typer.testing import CliRunner
+
+    from ais.client.cli import app
+
+    path, _ = recording
+    endpoint = free_endpoint()
+    result: list = []
+    args = ["replay", str(path), "--listen", endpoint, "--speed", "0", "--start", "5", "--topics",
+            "sim/frame,pioneer/ais/state", "--json"]
+    cmd = threading.Thread(target=lambda: result.append(CliRunner().invoke(app, args)))
+    cmd.start()
+    bus = None
+    for _ in range(100):  # until the replay listens
+        try:
+            bus = Bus(endpoint)
+            break
+        except ServerNotFound:
+            time.sleep(0.1)
+    assert bus is not None
+    with bus, bus.subscribe("**") as sub:
+        got = list(sub.take(None, timeout_s=3))
+    cmd.join(20)
+    res = result[0]
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.output.strip().splitlines()[-1])
+    assert summary["passes"] == 1 and summary["published"] == len(got) > 0
+    assert {s.key for s in got} == {"ais/sim/frame", "ais/pioneer/ais/state"}
+    assert "from 5 s, only sim/frame, pioneer/ais/state" in res.output
+    res = CliRunner().invoke(app, ["replay", str(path), "--start", "-1", "--no-wait"])
+    assert res.exit_code == 2 and "--start -1.0: must be >= 0" in res.output
+
+
+def test_foxglove_conversion_skips_forged_payloads_and_keeps_the_rest(recording) -> None:
+    from ais.client.tools.foxglove import FoxgloveChannels
+
+    path, _ = recording
+    out: list[tuple[str, bytes]] = []
+    fox = FoxgloveChannels(lambda topic, enc, sname, senc, sdata, data, log_ns: out.append((topic, data)))
+    recs = list(read_recording(path))
+    for r in recs[:40]:
+        (fox.reply if r.kind == KIND_REPLY else fox.sample)(r.key, r.payload, r.log_ns)
+    good = len(out)
+    frame = next(r for r in recs if r.key == "ais/sim/frame")
+    env = msgpack.unpackb(frame.payload)
+    sonar = msgpack.unpackb(env["b"]["data"]["pioneer/sonar/0"])
+    sonar["b"]["ranges"] = "far"
+    env["b"]["data"]["pioneer/sonar/0"] = msgpack.packb(sonar)
+    bad_version = dict(env, v=99)
+    for payload in (b"\x00not msgpack", msgpack.packb(bad_version), msgpack.packb(env)):
+        fox.sample("ais/sim/frame", payload, 0)
+    assert fox.skipped == 3  # the whole frame twice, the forged sonar once
+    after = [t for t, _ in out[good:]]
+    assert "/pioneer/sonar/0" not in after and "/pioneer/sonar/0/data" not in after and "/pioneer/pose" in after and "/pioneer/position2d/0/data" in after
