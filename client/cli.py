@@ -239,7 +239,8 @@ def run(
     verdict = "completed" if result.completed else "FAILED (time limit)"
     _say(
         f"{result.controller} on {result.robot} in {result.world or 'no world'}: {verdict} at t = {result.time_s:.1f} s,"
-        f" {result.collisions} collisions (antigens 6-8), {result.contacts} contacts,"
+        f" {result.collisions} collisions (antigens 6-8),"
+        f" {f'{result.contacts} contacts' if result.contacts >= 0 else 'contacts not counted (no world)'},"
         f" e = {result.idiotypic_difference_rate:.1%} over {result.selections} selections,"
         f" path {result.trajectory_length_m:.2f} m"
     )

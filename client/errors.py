@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pydantic import ValidationError
+
 
 class ClientError(Exception):
     """Base of every error the client library raises on purpose."""
@@ -60,3 +65,13 @@ class DeviceFault(ClientError):
     def __init__(self, message: str, *, faults: dict[str, str]) -> None:
         super().__init__(message)
         self.faults = faults
+
+
+def option_error(exc: "ValidationError", options: "dict[str, str] | None" = None) -> ValueError:
+    """The first problem pydantic found in a command's options, as ``--option value: what is
+    wrong`` (a field ``target_e`` is the option ``--target-e`` unless ``options`` names it)."""
+    err = exc.errors()[0]
+    field = ".".join(str(p) for p in err["loc"])
+    name = (options or {}).get(field, "--" + field.replace("_", "-"))
+    what = str(err["msg"]).removeprefix("Value error, ")
+    return ValueError(f"{name} {err.get('input')!r}: {what[:1].lower()}{what[1:]}")

@@ -150,7 +150,9 @@ class ZenohTransport:
     def raise_if_broken(self) -> None:
         """Raise ServerLost once the server's liveliness token has gone."""
         if self._lost:
-            raise ServerLost(f"aisd server at {self.where} went away (its liveliness token was dropped)")
+            raise ServerLost(f"aisd server at {self.where} went away (its liveliness token was dropped), or this"
+                             " client's own link to it was lost (no answer for the 10 s lease: a stopped"
+                             " process or a broken network)")
 
     # ---- frames -------------------------------------------------------------------------
 
@@ -252,7 +254,9 @@ class ZenohTransport:
                 raise RequestFailed(f"{key}: {reply.err.payload.to_string()}")
             return reply.ok.payload.to_bytes()
         self.raise_if_broken()
-        raise ServerTimeout(f"no reply to '{key}' from aisd server at {self.where} within {timeout_s:g} s")
+        raise ServerTimeout(f"no reply to '{key}' from aisd server at {self.where} within {timeout_s:g} s"
+                            " (a server with access control answers nothing to a request this user may not make:"
+                            " deploy/security.md)")
 
     def devices(self) -> list[DeviceAddr]:
         """Every device the server announces (its liveliness tokens)."""

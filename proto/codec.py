@@ -113,6 +113,8 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
             kind="schema version",
         )
     want = _NAMES.get(expect)
+    if not isinstance(env["t"], str):  # a forged envelope's None, number or map is never a type
+        raise DecodeError(key, f"the envelope's message type {env['t']!r} is not a name", kind="message type")
     if env["t"] != want:
         raise DecodeError(key, f"expected message type '{want}', got {env['t']!r}", kind="message type")
     try:

@@ -113,6 +113,11 @@ def session_config(
     for ep in (listen or []) + (connect or []):
         if "/" not in ep or ep.split("/", 1)[0] not in _PROTOCOLS:
             raise ValueError(f"endpoint {ep!r}: expected <proto>/<host>:<port>, e.g. tcp/127.0.0.1:7447")
+        proto, addr = ep.split("/", 1)
+        if proto != "unixsock-stream":
+            port = addr.split("#", 1)[0].split("?", 1)[0].rsplit(":", 1)[-1] if ":" in addr else ""
+            if not (port.isdigit() and 0 <= int(port) <= 65535):
+                raise ValueError(f"endpoint {ep!r}: the port {port!r} is not a number from 0 to 65535")
     if listen is not None:
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     if connect is not None:

@@ -19,8 +19,10 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from pydantic import ValidationError
 
 from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
+from ais.client.errors import option_error
 from ais.client.stopsignals import exit_code, stop_on_signals
 
 _USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
@@ -93,6 +95,8 @@ def calibrate_cmd(
             spec_args["knobs"] = dict(_knob(k) for k in knob)
         spec = CalibrationSpec(**spec_args)
         check_knobs(base, list(spec.knobs))
+    except ValidationError as exc:
+        raise _fail(option_error(exc)) from None
     except _USER_ERRORS as exc:
         raise _fail(exc) from None
     if workers < 0:

@@ -231,7 +231,7 @@ def report_cmd(
 
 def export_cmd(
     db: Annotated[Path, typer.Option("--db", help="experiment database")],
-    csv: Annotated[Path, typer.Option("--csv", help="CSV file to write, one row per trial")],
+    csv: Annotated[Path, typer.Option("--csv", help="CSV file to write, one row per trial; - for standard output")],
     experiment: Annotated[Optional[str], typer.Option("--experiment", help="one experiment (default: all)")] = None,
 ) -> None:
     """Every stored trial as one CSV row."""

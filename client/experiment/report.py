@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
@@ -143,15 +144,23 @@ def export_csv(db: str | Path, path: str | Path, experiment: str | None = None) 
         names = [store.resolve(experiment)] if experiment else list(store.experiments())
         rows = [t for n in names for t in store.trials(n)]
     header = [f.name for f in fields(TrialRecord) if f.name != "trajectory"] + ["trajectory_points"]
+
+    def write(f) -> None:
+        w = csv.DictWriter(f, fieldnames=header, lineterminator="\n")
+        w.writeheader()
+        for t in rows:
+            d = asdict(t)
+            d["trajectory_points"] = len(d.pop("trajectory"))
+            d["antigen_periods"] = json.dumps(d["antigen_periods"])
+            w.writerow({k: ("" if v is None else v) for k, v in d.items()})
+
+    if str(path) == "-":  # standard output, as every Unix tool reads "-"
+        write(sys.stdout)
+        sys.stdout.flush()
+        return len(rows)
     try:
         with open(path, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=header, lineterminator="\n")
-            w.writeheader()
-            for t in rows:
-                d = asdict(t)
-                d["trajectory_points"] = len(d.pop("trajectory"))
-                d["antigen_periods"] = json.dumps(d["antigen_periods"])
-                w.writerow({k: ("" if v is None else v) for k, v in d.items()})
+            write(f)
     except OSError as exc:
         raise OSError(f"--csv {path}: cannot write ({exc.strerror})") from None
     return len(rows)

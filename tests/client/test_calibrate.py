@@ -59,6 +59,9 @@ def test_bad_input_is_refused_with_code_2(tmp_path: Path) -> None:
     assert r.returncode == 2 and "low < high" in r.stderr
     r = _aisc("calibrate", "--band", "0", "--out", str(tmp_path / "x.toml"))
     assert r.returncode == 2 and "band" in r.stderr
+    r = _aisc("calibrate", "--target-e", "2", "--out", str(tmp_path / "x.toml"))
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "aisc calibrate: error: --target-e 2.0: input should be less than or equal to 1")  # no pydantic dump
     assert not (tmp_path / "x.toml").exists()
 
 

@@ -113,6 +113,8 @@ def test_small_experiment_end_to_end(reference: tuple[Path, dict], tmp_path: Pat
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(csv_path.open()))
     assert len(rows) == N_TRIALS and {(r["world"], r["controller"], int(r["pair"])) for r in rows} == set(ref)
+    p = _aisc("export", "--db", str(db), "--csv", "-")  # standard output, no file named "-"
+    assert p.returncode == 0 and p.stdout == csv_path.read_text() and not Path("-").exists()
 
 
 def test_rerun_runs_nothing_and_other_settings_are_refused(reference: tuple[Path, dict], tmp_path: Path) -> None:

@@ -66,7 +66,7 @@ def test_cpu_gives_the_engine_thread_its_cpu_alone():
     server = EmbeddedServer("W1", ["pioneer"], lockstep=True, cpu=cpu)
     try:
         with PlayerClient(server.endpoint, timeout_s=10.0) as client:
-            Position2dProxy(client, robot="pioneer")
+            Position2dProxy(client, robot="pioneer").take_control()  # the holder steps a lockstep world
             for _ in range(5):
                 client.read()  # the serving thread has pinned itself before it served these
             threads = thread_cpus(server.pid)

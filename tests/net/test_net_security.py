@@ -21,7 +21,8 @@ import pytest
 from ais.client import PlayerClient, Position2dProxy
 from ais.client.embedded import EmbeddedServer
 from ais.client.errors import ControlHeld, ServerNotFound, ServerTimeout
-from ais.proto import Ack, DeviceAddr, Interface
+from ais.proto import Ack, DeviceAddr, Interface, encode
+from ais.proto.position2d import Position2dCmd
 from ais.proto.sim import ResetReq
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
@@ -101,12 +102,15 @@ def test_nothing_listening_says_so(secrets):
 def test_an_observers_commands_do_not_reach_the_robot(secrets):
     with EmbeddedServer("W1", ["pioneer"], lockstep=False, speed=2.0, protocol="tls",
                         args=["--config", str(secrets / "aisd.json5")]) as server:
-        with PlayerClient(server.endpoint, config_file=secrets / "observer.json5", timeout_s=10.0) as observer, \
+        with PlayerClient(server.endpoint, config_file=secrets / "observer.json5", timeout_s=3.0) as observer, \
                 PlayerClient(server.endpoint, config_file=secrets / "controller.json5", timeout_s=10.0) as ctl:
             assert observer.world_info().world == "W1"  # it may ask for info ...
             seen = Position2dProxy(observer, robot="pioneer")  # ... and read data
+            with pytest.raises(ServerTimeout, match="access control"):
+                seen.set_speed(0.4, 0.3)  # ... but its first command asks for control: the ACL lets it not
+            cmd = observer.publisher(observer.keys.cmd(seen.addr))
             for _ in range(20):
-                seen.set_speed(0.4, 0.3)  # ... but what it sends is dropped by aisd
+                cmd.put(encode(Position2dCmd(vx=0.4, va=0.3)))  # and what it puts is dropped by aisd
                 observer.read()
                 assert (seen.xspeed, seen.yawspeed) == (0.0, 0.0)
             with pytest.raises(ServerTimeout):  # a reset is a request it may not make

@@ -54,6 +54,7 @@ def test_real_time_clock_ticks_and_time_increases():
 
 def test_world_map_is_the_layout_of_the_current_seed() -> None:
     with serving(world="W3", seed=4) as node, PlayerClient(node.endpoints[0], timeout_s=10.0) as client:
+        Position2dProxy(client, robot="pioneer").take_control()  # the holder steps a lockstep world
         a = client.world_map()
         assert (a.world, a.size_m) == ("W3", (9.0, 9.0))
         assert len(a.segments_m) == len(a.kinds) == len(a.colors)

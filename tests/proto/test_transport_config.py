@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from ais.proto.transport import CONFIG_ENV, clean_zenoh_error, session_config
+from ais.proto.transport import CONFIG_ENV, DEFAULT_MAX_MESSAGE_BYTES, clean_zenoh_error, session_config
 
 
 def _file(path, body: dict) -> str:
@@ -53,6 +53,25 @@ def test_the_options_are_laid_over_the_file(tmp_path):
     conf = session_config(mode="client", connect=["tcp/127.0.0.1:7447"], config_file=conf_file)
     assert _get(conf, "mode") == "client" and _get(conf, "connect/endpoints") == ["tcp/127.0.0.1:7447"]
     assert _get(conf, "scouting/multicast/enabled") is False
+
+
+def test_an_endpoint_with_a_port_out_of_range_is_named():
+    for ep in ("tcp/127.0.0.1:99999", "tcp/127.0.0.1:x", "tcp/127.0.0.1"):
+        with pytest.raises(ValueError, match=f"endpoint '{ep}': the port"):
+            session_config(mode="router", listen=[ep])
+
+
+def test_sessions_take_in_at_most_4_mib_a_message_unless_told_otherwise(tmp_path):
+    conf = session_config(mode="client", connect=["tcp/127.0.0.1:7447"])
+    assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == DEFAULT_MAX_MESSAGE_BYTES == 4 << 20
+    conf = session_config(mode="client", connect=["tcp/127.0.0.1:7447"], max_message_bytes=1 << 20)
+    assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == 1 << 20
+    f = tmp_path / "z.json5"
+    f.write_text('{transport: {link: {rx: {max_message_size: 2097152}}}}')
+    conf = session_config(mode="client", connect=["tcp/127.0.0.1:7447"], config_file=f)
+    assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == 2097152  # the file's wins
+    with pytest.raises(ValueError, match="--max-message"):
+        session_config(mode="client", max_message_bytes=10)
 
 
 def test_zenoh_errors_lose_their_rust_source_locations():

@@ -1,0 +1,58 @@
+"""Flood benchmark: what bursts of large puts from many sessions do to aisd's memory.
+
+    python bench/bench_flood.py [--sessions 10] [--puts 10] [--mib 10] [--key ais/flood]
+
+Starts a real-time aisd (W1, one Pioneer) as a child process, then opens ``--sessions`` plain
+Zenoh client sessions one after the other; each puts ``--puts`` payloads of ``--mib`` MiB on
+``--key``/<session>/<i> and closes. Prints aisd's resident memory (VmRSS) before, after each
+session and 2 s after the last, and the growth per session. aisd's sessions take in at most
+``DEFAULT_MAX_MESSAGE_BYTES`` a message (ais.proto.transport), so every one of these puts is
+dropped on arrival; what this measures is what Zenoh keeps all the same.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from ais.client.embedded import EmbeddedServer
+from ais.proto.transport import DEFAULT_MAX_MESSAGE_BYTES, open_session, session_config
+
+
+def rss_mib(pid: int) -> float:
+    """[MiB] resident memory of a process."""
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    raise RuntimeError(f"no VmRSS for pid {pid}")
+
+
+def main() -> None:
+    """Flood, and print the memory as it goes."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sessions", type=int, default=10)
+    ap.add_argument("--puts", type=int, default=10)
+    ap.add_argument("--mib", type=float, default=10.0)
+    ap.add_argument("--key", default="ais/flood")
+    a = ap.parse_args()
+    blob = b"x" * int(a.mib * 1024 * 1024)
+    with EmbeddedServer("W1", ["pioneer"], lockstep=False) as srv:
+        time.sleep(1.0)
+        r0 = rss_mib(srv.pid)
+        print(f"aisd limit {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g} MiB a message; {a.sessions} sessions x {a.puts}"
+              f" puts x {a.mib:g} MiB on {a.key}/..; aisd VmRSS at start {r0:.0f} MiB")
+        for s in range(a.sessions):
+            sess = open_session(session_config(mode="client", connect=[srv.endpoint]))
+            for i in range(a.puts):
+                sess.put(f"{a.key}/{s}/{i}", blob)
+            sess.close()
+            time.sleep(0.2)
+            print(f"  after session {s + 1}: {rss_mib(srv.pid):.0f} MiB", flush=True)
+        time.sleep(2.0)
+        r1 = rss_mib(srv.pid)
+    print(f"aisd VmRSS {r0:.0f} -> {r1:.0f} MiB: +{r1 - r0:.0f} MiB, {(r1 - r0) / a.sessions:.1f} MiB a session")
+
+
+if __name__ == "__main__":
+    main()
