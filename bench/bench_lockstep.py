@@ -121,6 +121,7 @@ class ClosedLoop:
             self.server = EmbeddedServer(world, ["pioneer"], lockstep=True, seed=0, cpu=cpu)
             self.client = PlayerClient(self.server.endpoint, timeout_s=10.0)
         self.pos = Position2dProxy(self.client, robot="pioneer")
+        self.pos.take_control()  # in lockstep the holder steps the world
         self.sonar = SonarProxy(self.client, robot="pioneer")
         self.blob = BlobfinderProxy(self.client, robot="pioneer")
         self.k = 0

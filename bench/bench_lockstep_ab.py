@@ -35,6 +35,7 @@ def child(steps: int) -> None:
             keep_threads_off(cpu, cpus)
         with PlayerClient(server.endpoint) as client:
             pos = Position2dProxy(client, robot="pioneer")
+            pos.take_control()  # in lockstep the holder steps the world
             sonar = SonarProxy(client, robot="pioneer")
             blob = BlobfinderProxy(client, robot="pioneer")
             k = 0

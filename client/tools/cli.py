@@ -78,13 +78,13 @@ def devices(connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout:
                 Bus.attach(client) as bus:
             info = client.world_info()
             rates, clocks = listen_keys(bus, max(window, 3 * info.period_s / info.speed))
-            control = None
-            if clocks:  # the holders ride on every clock
+            control = dict(info.control)  # the server says who holds what, whether or not it steps
+            if clocks:  # and the holders ride on every clock, newer than the info
                 try:
                     control = dict(decode(clocks[-1][1], Clock, key=bus.key("sim/clock")).control)
                 except DecodeError:
-                    control = None
-            labels = client_labels(bus.tokens("@client/**"))
+                    pass
+            labels = {**info.control_labels, **client_labels(bus.tokens("@client/**"))}
             rows = device_rows(info, client.devices(), client.keys.data, control, labels)
             labels.pop(client.client_id, None)  # this command's own session is no client of interest
     except USER_ERRORS as exc:

@@ -61,6 +61,7 @@ class DeviceRow:
     key: str
     control: str  # position2d only; "" for sensors
     announced: bool  # its liveliness token is alive
+    fault: str = ""  # why the device is failed now (its robot's link stalled or dropped); "" if it works
 
 
 def device_rows(info: WorldInfo, announced: list[DeviceAddr], data_key: Any,
@@ -77,7 +78,7 @@ def device_rows(info: WorldInfo, announced: list[DeviceAddr], data_key: Any,
                 robot=robot.name, platform=robot.platform, driver=robot.driver, interface=addr.interface.value,
                 index=addr.index, key=data_key(addr),
                 control=control_owner(addr, control, labels or {}) if addr.interface is Interface.POSITION2D else "",
-                announced=addr in tokens,
+                announced=addr in tokens, fault=info.faults.get(str(addr), ""),
             ))
     for addr in announced:
         if addr not in seen:
@@ -169,7 +170,8 @@ def devices_text(info: WorldInfo, rows: list[DeviceRow], *, rates: dict[str, Rat
              f" t = {info.time_s:.1f} s, {task}", ""]
     lines += _table(("robot", "platform", "driver", "interface", "index", "key", "control"),
                     [(r.robot, r.platform, r.driver, r.interface, str(r.index), r.key,
-                      (r.control or "-") + ("" if r.announced else " (no token)")) for r in rows])
+                      (r.control or "-") + ("" if r.announced else " (no token)")
+                      + (f" FAILED: {r.fault}" if r.fault else "")) for r in rows])
     lines.append("")
     body = []
     for k in key_rows(info, rates or {}):

@@ -5,10 +5,14 @@ and the Pioneer is back by itself when the line carries again."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
+from typer.testing import CliRunner
 from netutil import hosting
 
 from ais.client import PlayerClient, Position2dProxy
+from ais.client.cli import app
 from ais.client.errors import DeviceFault
 from ais.drivers.description import resolve_robot
 from ais.drivers.epuck.emulator import EpuckEmulator
@@ -56,6 +60,9 @@ def test_a_stalled_pioneer_leaves_the_server_and_the_epuck_working() -> None:
             assert set(fault.faults) <= {"pioneer/position2d/0", "pioneer/sonar/0"}  # never the e-puck's
             assert "pioneer: serial link" in str(fault) and "stalled: no SIP for 2.0 s" in str(fault)
             assert "pioneer/position2d/0" in client.world_info().faults  # and so is anyone who asks
+            res = CliRunner().invoke(app, ["devices", "--connect", node.endpoints[0], "--json", "--window", "0.3"])
+            rows = {f"{d['robot']}/{d['interface']}/{d['index']}": d for d in json.loads(res.output)["devices"]}
+            assert "stalled" in rows["pioneer/position2d/0"]["fault"] and rows["epuck/position2d/0"]["fault"] == ""
             with pytest.raises(Exception, match=r"DeviceFailed: pioneer: serial link .* stalled: no SIP for 2\.0 s"):
                 pio.set_motor_enable(True)
             bad = client.server_stats().bad_commands

@@ -95,3 +95,18 @@ def test_hz_measures_wall_and_simulated_rates(realtime) -> None:
     assert res.exit_code == 0 and re.search(r"average rate \d+(\.\d+)? Hz  \(10 per simulated s\)", res.output)
     res = runner.invoke(app, ["hz", "sim/frame", "--window", "1"])
     assert res.exit_code == 2 and "--window 1: must be >= 2" in res.output
+
+
+def test_devices_names_the_holder_of_a_lockstep_trial_between_its_steps() -> None:
+    from ais.client import PlayerClient, Position2dProxy
+
+    with serving() as node, PlayerClient(node.endpoints[0], timeout_s=10.0) as client:
+        pos = Position2dProxy(client, robot="pioneer")
+        pos.set_speed(0.1, 0.0)  # takes control
+        client.read()
+        res = runner.invoke(app, ["devices", "--connect", node.endpoints[0], "--json", "--window", "0.3"])
+        assert res.exit_code == 0, res.output
+        rows = {f"{d['robot']}/{d['interface']}/{d['index']}": d for d in json.loads(res.output)["devices"]}
+        control = rows["pioneer/position2d/0"]["control"]
+        assert control.startswith(client.client_id) and "(" in control  # its public id and label, not "unknown"
+        assert rows["pioneer/position2d/0"]["fault"] == ""
