@@ -59,6 +59,13 @@ class DeviceAddr(Message):
         # Addresses key the per-step dicts; pydantic's generic frozen-model hash costs ~10x this.
         return hash((self.robot, self.interface, self.index))
 
+    def __eq__(self, other: object) -> bool:
+        # Equal-hash dict lookups call this; pydantic's generic comparison costs ~5x this.
+        if other.__class__ is not DeviceAddr:
+            return NotImplemented
+        return (self.robot == other.robot and self.interface is other.interface  # type: ignore[attr-defined]
+                and self.index == other.index)  # type: ignore[attr-defined]
+
 
 class Pose2d(Message):
     """A planar pose: x [m], y [m], yaw [rad] (counter-clockwise from +x)."""

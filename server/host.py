@@ -138,8 +138,8 @@ class DeviceHost:
 
     def sample_bodies(self) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
         """Every device's data now, stamped with the host's clock."""
-        # Built unvalidated (a clock's time and count are valid by construction): once a step.
-        stamp = Stamp.model_construct(time_s=self.time_s, seq=self.seq)
+        # Once a step; validating two numbers costs less than pydantic's model_construct.
+        stamp = Stamp(time_s=self.time_s, seq=self.seq)
         if self._one is not None:
             return self._one.sample_bodies(stamp)
         out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
