@@ -110,6 +110,7 @@ def test_cli_bad_gene_file(tmp_path: Path) -> None:
     assert f"{bad}:2: field T = 9 is outside the allowed range 1..6" in p.stderr
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_robot() -> None:
     with EmbeddedServer("W3", ["pioneer"], lockstep=False, speed=1.0, seed=5) as srv:
         proc = subprocess.Popen(

@@ -58,6 +58,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     return db, _results(db)
 
 
+@pytest.mark.slow
 def test_small_experiment_end_to_end(reference: tuple[Path, dict], tmp_path: Path) -> None:
     db, ref = reference
     assert len(ref) == N_TRIALS and {r["status"] for r in ref.values()} == {"ok"}
@@ -117,6 +118,7 @@ def test_small_experiment_end_to_end(reference: tuple[Path, dict], tmp_path: Pat
     assert p.returncode == 0 and p.stdout == csv_path.read_text() and not Path("-").exists()
 
 
+@pytest.mark.slow
 def test_rerun_runs_nothing_and_other_settings_are_refused(reference: tuple[Path, dict], tmp_path: Path) -> None:
     db = tmp_path / "copy.sqlite"
     with sqlite3.connect(reference[0]) as src, sqlite3.connect(db) as dst:
@@ -165,6 +167,7 @@ def test_a_trial_that_raises_is_an_error_record(transport: str) -> None:
     assert "unknown world 'NO_SUCH_WORLD'" in rec.error and rec.key == ("NO_SUCH_WORLD", "rl", 0)
 
 
+@pytest.mark.slow
 def test_the_zenoh_transport_stores_the_same_results(reference: tuple[Path, dict], tmp_path: Path) -> None:
     db = tmp_path / "zenoh.sqlite"  # the reference ran in process (the default)
     p = _aisc("experiment", *SMALL, "--db", str(db), "--workers", "2", "--transport", "zenoh", "--json")
@@ -196,6 +199,7 @@ def _gone(pids: list[int], timeout_s: float) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_sigkill_mid_way_then_rerun_gives_the_uninterrupted_results(reference: tuple[Path, dict],
                                                                      tmp_path: Path) -> None:
     db = tmp_path / "killed.sqlite"
@@ -232,6 +236,7 @@ def test_sigkill_mid_way_then_rerun_gives_the_uninterrupted_results(reference: t
     assert _results(db) == reference[1]
 
 
+@pytest.mark.slow
 def test_local_dask_cluster_gives_the_same_results(reference: tuple[Path, dict], tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     db = tmp_path / "dask.sqlite"
@@ -246,6 +251,7 @@ def test_local_dask_cluster_gives_the_same_results(reference: tuple[Path, dict],
     assert _results(db) == reference[1]
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_at_once_and_the_rerun_completes(reference: tuple[Path, dict], tmp_path: Path) -> None:
     db = tmp_path / "interrupted.sqlite"
     cmd = [sys.executable, "-m", "ais.client.cli", "experiment", *SMALL, "--db", str(db), "--workers", "2"]

@@ -44,6 +44,7 @@ def _wait(pred, timeout_s: float = WAIT_S) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_a_5_s_stall_fails_the_devices_stops_the_wheels_once_back_and_recovers(caplog) -> None:
     caplog.set_level(logging.WARNING, logger="ais.drivers.epuck")
     with EpuckEmulator(_backend()) as emu:

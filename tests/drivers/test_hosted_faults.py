@@ -41,6 +41,7 @@ def _faulted_read(client: PlayerClient, periods: int = 100) -> DeviceFault | Non
     return None
 
 
+@pytest.mark.slow
 def test_a_stalled_pioneer_leaves_the_server_and_the_epuck_working() -> None:
     pb = KinematicBackend(resolve_robot("pioneer"), start=(2.0, 2.0, 0.0))
     eb = KinematicBackend(resolve_robot("epuck"), walls=box_walls(3.0, 3.0), start=(0.5, 1.5, 0.0))

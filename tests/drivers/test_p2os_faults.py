@@ -50,6 +50,7 @@ def _wait(pred, timeout_s: float = WAIT_S) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_a_5_s_stall_fails_the_devices_then_the_link_reconnects_and_the_pose_continues(caplog) -> None:
     caplog.set_level(logging.INFO, logger="ais.drivers.p2os")
     backend = KinematicBackend(PIONEER, start=(2.0, 2.0, 0.0))

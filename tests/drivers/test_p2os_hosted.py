@@ -124,6 +124,7 @@ def test_bad_hardware_options_exit_2_with_one_line(args: list[str], said: str) -
     assert len(lines) == 1 and lines[0].startswith("aisd: error:") and said in lines[0], done.stderr
 
 
+@pytest.mark.slow
 def test_nothing_answering_on_the_port_is_a_clear_error() -> None:
     from ais.drivers.serial_pty import PtyPort
 

@@ -49,6 +49,7 @@ def _stop(proc: subprocess.Popen) -> tuple[int, str]:
     return proc.returncode, err
 
 
+@pytest.mark.slow
 def test_idiotypic_trial_on_the_emulated_pioneer_through_the_p2os_driver() -> None:
     emu = _start("emulate", "pioneer", "--world", "W3", "--seed", "2")
     serve = None

@@ -72,6 +72,7 @@ def test_a_finished_task_shows_in_world_info_and_reset_task_starts_it_over(tmp_p
             assert after.pose.x == pytest.approx(before.pose.x, abs=0.05)  # the world stayed as it was
 
 
+@pytest.mark.slow
 def test_a_second_trial_does_not_inherit_the_first_and_the_servers_seed_stays():
     with EmbeddedServer("W2", ["pioneer"], lockstep=True, seed=4) as server:
         first = _aisc("run", "idiotypic", "--connect", server.endpoint, "--json")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import json
 import subprocess
 import sys
@@ -25,6 +27,7 @@ def _one_error_line(out: subprocess.CompletedProcess) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 def test_an_embedded_server_that_fails_always_raises_its_own_error():
     """Four at once, three times: the start-up race ("no aisd server" instead of aisd's error)
     used to hit about half of these on this 2-core machine."""

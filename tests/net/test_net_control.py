@@ -126,6 +126,7 @@ def test_lockstep_steps_only_by_the_holder() -> None:
             a.close()
 
 
+@pytest.mark.slow
 def test_a_killed_controller_loses_control_and_its_robot_stops() -> None:
     # kill -9 runs no handler in aisc: the server sees its liveliness token go, stops the
     # robot and frees it for the next controller (the watchdog is off to show it is not that).

@@ -236,6 +236,7 @@ def test_frames_of_another_version_are_counted_not_raised():
         fake.close()
 
 
+@pytest.mark.slow
 def test_data_of_another_version_inside_a_frame_is_counted_not_raised():
     fake = _FakeServer(info_version=SCHEMA_VERSION)
     try:

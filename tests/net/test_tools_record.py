@@ -283,6 +283,7 @@ def _replayed(path: Path, n: int, **options) -> tuple[list, Replay]:
     return got, replay
 
 
+@pytest.mark.slow
 def test_replay_start_topics_and_loop(recording) -> None:
     path, _ = recording
     frames = [r for r in _samples(path) if r.key == "ais/sim/frame"]
