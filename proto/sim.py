@@ -52,7 +52,7 @@ class Clock(Message):
     tasks: dict[str, TaskState] = Field(
         default_factory=dict, description="per robot name; empty when the server hosts no world (no ground truth)")
     control: dict[str, str] = Field(
-        default_factory=dict, description="device path -> client id of the client holding control (held devices only)")
+        default_factory=dict, description="device path -> public id of the client holding control (held devices only)")
     refused: str = Field(
         "", description="non-empty: the step request ``step_id`` was refused (why); the world did not advance")
     faults: dict[str, str] = Field(

@@ -6,10 +6,10 @@ while the command listened (``--window``), and the real-time factor the server's
 in that window beside the speed it was asked for.
 
 The robots and their devices (interface, index, data key) from the server's liveliness
-tokens and world info, the world and its time mode, and who holds control of each
-position2d: every Clock carries the holders (device path -> client id) and each client's
-liveliness token ``@client/<id>/<label>`` says what it is. A lockstep world that nobody
-steps publishes no clock, so there the holder is ``unknown``.
+tokens and world info, the world and its time mode, who holds control of each position2d
+and which devices are failed: the server's info and every Clock carry the holders (device
+path -> public id, never a grant) and each client's liveliness token
+``@client/<public id>/<label>`` says what it is.
 """
 
 from __future__ import annotations
