@@ -10,8 +10,9 @@ whose id is the hash of that proof, and answers, to that client alone, with a ra
 128 bits (``ControlState.grant``). Every command, lockstep step and state-changing request of
 that client carries the grant as its Zenoh attachment; the server accepts only the grant it
 issued to the device's holder, and refuses and counts everything else. Control ends when the
-holder's token goes, when it releases control (carrying its grant), or when the command
-watchdog stops the base. Clocks and ``aisc devices`` show the holder's public id and label,
+holder's token goes, when it releases control (carrying its grant), when the command
+watchdog stops the base, or when the grant has been silent for the server's hold timeout
+(``aisd serve --hold-timeout``). Clocks and ``aisc devices`` show the holder's public id and label,
 never the grant.
 
 What this protects against, and what it does not: docs/usage.md, "Safety".

@@ -157,6 +157,11 @@ def serve(
         float,
         typer.Option("--cmd-timeout", help="(s) stop a base that gets no valid command this long; 0 turns it off"),
     ] = 2.0,
+    hold_timeout: Annotated[
+        float,
+        typer.Option("--hold-timeout", help="(s) a controller that sends nothing with its grant this long loses"
+                     " control; 0 turns it off"),
+    ] = 30.0,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="debug logging")] = False,
     parent_pid: Annotated[
         Optional[int], typer.Option("--parent-pid", help="stop when this process exits (embedded servers)")
@@ -188,6 +193,7 @@ def serve(
             config_file=config,
             cpu=cpu,
             cmd_timeout_s=cmd_timeout,
+            hold_timeout_s=hold_timeout,
         )
     except _USER_ERRORS as exc:
         host.close()

@@ -6,14 +6,18 @@ grant (128 random bits, one per client while it holds anything), and from then o
 device's commands, the lockstep steps and the state-changing requests only with that grant as
 their attachment. Everything else is refused and counted: a forged command carrying the
 holder's public id, a command of a client that never took control, a release without the
-grant. Control ends when the holder's token goes, when it releases with its grant, or when
-the watchdog stops the base. Everything here runs on the server's owner thread.
+grant. Control ends when the holder's token goes, when it releases with its grant, when
+the watchdog stops the base, or when the holder has sent nothing with its grant for
+``hold_timeout_s`` (a token is only a key: anyone who sees it can declare the same one and
+keep a departed holder looking alive). Everything here runs on the server's owner thread.
 """
 
 from __future__ import annotations
 
 import secrets
+import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ais.proto.common import DeviceAddr
@@ -39,6 +43,9 @@ class ControlTable:
     refused_steps: int = 0
     refused_requests: int = 0  # releases and state-changing requests without the holder's grant
     refused_takes: int = 0  # takes without a live token or a valid proof, or of a held device
+    hold_timeout_s: float = 0.0  # [s] a holder silent this long (wall time) loses control; 0: never
+    clock: Callable[[], float] = time.monotonic
+    _seen: dict[str, float] = field(default_factory=dict)  # holder id -> when its grant was last used
     _grant_of: dict[str, bytes] = field(default_factory=dict)  # holder id -> its grant (ascii hex)
     _holder_of: dict[bytes, str] = field(default_factory=dict)  # grant -> holder id
     _wire: dict[str, str] = field(default_factory=dict)  # device path -> holder id: what each Clock carries
@@ -91,6 +98,7 @@ class ControlTable:
             self._holder_of[grant] = client
         self.holders[addr] = client
         self._wire[str(addr)] = client
+        self._seen[client] = self.clock()
         return TakeResult(True, grant=grant.decode())
 
     def release(self, addr: DeviceAddr, grant: bytes) -> bool:
@@ -115,13 +123,16 @@ class ControlTable:
         """Whether a command to ``addr`` carrying ``grant`` comes from its holder (else counted)."""
         holder = self.holders.get(addr)
         if holder is not None and self._holder_of.get(grant) == holder:
+            self._seen[holder] = self.clock()
             return True
         self.refused[str(addr)] += 1
         return False
 
     def step_allowed(self, grant: bytes) -> bool:
         """Whether a lockstep step carrying ``grant`` comes from a client holding something."""
-        if self.client_of(grant) is not None:
+        who = self.client_of(grant)
+        if who is not None:
+            self._seen[who] = self.clock()
             return True
         self.refused_steps += 1
         return False
@@ -133,6 +144,8 @@ class ControlTable:
         (``addr`` None: reset, reset_task): while anything is held, only a holder.
         """
         who = self.client_of(grant)
+        if who is not None:
+            self._seen[who] = self.clock()
         if addr is not None:
             holder = self.holders.get(addr)
             if holder is None or holder == who:
@@ -145,6 +158,13 @@ class ControlTable:
             why = f"control of {addr0} is held by {self.describe(holder)}"
         self.refused_requests += 1
         return why + "; only the client holding control may change it (with the grant its take returned)"
+
+    def stale(self) -> list[tuple[DeviceAddr, str]]:
+        """Held devices whose holder has used its grant for nothing in ``hold_timeout_s``."""
+        if not self.hold_timeout_s or not self.holders:
+            return []
+        now = self.clock()
+        return [(a, c) for a, c in self.holders.items() if now - self._seen.get(c, now) > self.hold_timeout_s]
 
     def holder_of(self, addr: DeviceAddr) -> str | None:
         """The public id holding ``addr``, None if nobody does."""
@@ -166,3 +186,4 @@ class ControlTable:
             grant = self._grant_of.pop(client, None)
             if grant is not None:
                 self._holder_of.pop(grant, None)
+            self._seen.pop(client, None)

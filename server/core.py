@@ -55,6 +55,10 @@ Handler = Callable[[bytes, str], BaseModel]
 
 # Device requests that change a device's state: while it is held, only its holder's grant.
 CHANGING_REQUESTS = frozenset({"motor_power", "set_odom", "reset_odom"})
+# [s] of wall time a holder may send nothing with its grant before it loses control: far above
+# any control period (a controller sends every 0.1 s), short enough to free a robot held for
+# a departed client whose token a stranger keeps declared.
+DEFAULT_HOLD_TIMEOUT_S = 30.0
 
 
 @dataclass
@@ -140,6 +144,7 @@ class DeviceServer:
         speed: float = 1.0,
         prefix: str = "ais",
         cmd_timeout_s: float = DEFAULT_TIMEOUT_S,
+        hold_timeout_s: float = DEFAULT_HOLD_TIMEOUT_S,
     ) -> None:
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"speed {speed!r}: the real-time multiple must be a number > 0")
@@ -151,7 +156,10 @@ class DeviceServer:
         self.speed = float(speed)
         self.stats = NodeStats()
         self.badlog = RateLimitedLog(log)
-        self.control = ControlTable()
+        if isinstance(hold_timeout_s, bool) or not isinstance(hold_timeout_s, (int, float)) or not (
+                math.isfinite(hold_timeout_s) and hold_timeout_s >= 0):
+            raise ValueError(f"--hold-timeout {hold_timeout_s!r}: must be a number of seconds >= 0 (0 turns it off)")
+        self.control = ControlTable(hold_timeout_s=float(hold_timeout_s))
         # Lockstep counts simulated time, so a slow machine never trips it mid-trial.
         clock = (lambda: self.host.time_s) if self.lockstep else time.monotonic
         self.watchdog = CommandWatchdog(cmd_timeout_s, clock)
@@ -210,8 +218,19 @@ class DeviceServer:
             self.stats.step_engine_s += time.perf_counter() - t0
         return StepOut(host.time_s, host.seq, step_id, bodies, tasks, self.control.wire, faults=faults)
 
+    def expire_silent_holders(self) -> None:
+        """End the control of holders that used their grant for nothing in the hold timeout
+        (a departed client whose token a stranger keeps alive), stopping their bases."""
+        for addr, holder in self.control.stale():
+            self.control.release_device(addr)
+            self.stop_base(addr, f"its controller {self.control.describe(holder)} sent nothing with its grant"
+                                 f" for {self.control.hold_timeout_s:g} s")
+            self.host.release_control(addr)
+
     def _advance(self, step_id: int) -> StepOut:
         t0 = time.perf_counter()
+        if self.control.holders:
+            self.expire_silent_holders()
         for addr in self.watchdog.expired():
             self.stop_base(addr, f"no valid command for {self.watchdog.timeout_s:g} s")
             holder = self.control.release_device(addr)  # the watchdog ends control too
@@ -427,6 +446,7 @@ class DeviceServer:
     def _on_control(self, addr: DeviceAddr, req: ControlReq) -> ControlState:
         table = self.control
         if req.take:
+            self.expire_silent_holders()  # a lockstep world nobody steps has no _advance to do it
             got = table.take(addr, req.client, req.proof)
             ok, grant, why = got.granted, got.grant, got.why
         else:

@@ -43,7 +43,7 @@ from ais.proto import Ack, encode
 from ais.proto.cpus import available_cpus, check_cpu, keep_threads_off, move_this_thread_off, pin_this_thread
 from ais.proto.sim import WorldInfo
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
-from ais.server.core import DeviceServer, NodeStats, StepOut
+from ais.server.core import DEFAULT_HOLD_TIMEOUT_S, DeviceServer, NodeStats, StepOut
 from ais.server.host import DeviceHost
 from ais.server.watchdog import DEFAULT_TIMEOUT_S
 
@@ -121,11 +121,13 @@ class Node:
         express_data: bool = False,
         cpu: int | None = None,
         cmd_timeout_s: float = DEFAULT_TIMEOUT_S,
+        hold_timeout_s: float = DEFAULT_HOLD_TIMEOUT_S,
     ) -> None:
         if (host is None) == (core is None):
             raise TypeError("Node: give a host or a core, not both")
         self.core = core if core is not None else DeviceServer(
-            host, lockstep=lockstep, speed=speed, prefix=prefix, cmd_timeout_s=cmd_timeout_s)  # type: ignore[arg-type]
+            host, lockstep=lockstep, speed=speed, prefix=prefix, cmd_timeout_s=cmd_timeout_s,  # type: ignore[arg-type]
+            hold_timeout_s=hold_timeout_s)
         self.keys = self.core.keys
         self.cpu = None if cpu is None else check_cpu(cpu)
         self._cpus = available_cpus() if cpu is not None else set()  # before anything is pinned

@@ -64,3 +64,19 @@ def test_one_grant_per_client_while_it_holds_anything() -> None:
     assert t.release_device(other) == A  # the watchdog ends it
     again = t.take(BASE, A, SECRET_A).grant
     assert again != g1  # a new grant after holding nothing
+
+
+def test_a_holder_that_uses_its_grant_for_nothing_too_long_goes_stale() -> None:
+    now = [100.0]
+    t = ControlTable(hold_timeout_s=30.0, clock=lambda: now[0])
+    t.client_up(A, "a")
+    t.client_up(B, "b")
+    grant = t.take(BASE, A, SECRET_A).grant.encode()
+    now[0] += 29.0
+    assert t.stale() == [] and t.command_allowed(BASE, grant)  # a command keeps it fresh
+    now[0] += 29.0
+    assert t.stale() == [] and t.step_allowed(grant)  # so does a step
+    now[0] += 31.0
+    assert t.stale() == [(BASE, A)]  # silent for 31 s: its token may be a stranger's copy
+    assert t.release_device(BASE) == A and t.take(BASE, B, SECRET_B).granted
+    assert ControlTable(hold_timeout_s=0.0).stale() == []
