@@ -5,8 +5,10 @@ better"): for a measure where lower is better (task time, collisions),
 ``a_idiotypic_better(idio, rl) = A(rl, idio) = P(RL > idiotypic) + 0.5 P(RL = idiotypic)``,
 the probability that a random RL-only trial took longer (or collided more) than a random
 idiotypic one. So 0.5 is no effect, above 0.5 favours the idiotypic controller and below 0.5
-favours RL-only. Effect sizes use Vargha and Delaney's cut-offs (FACTS.md): 0.56 small, 0.64
-medium, 0.71 large, mirrored below 0.5.
+favours RL-only. Effect sizes use Vargha and Delaney's cut-offs (A. Vargha and H. D. Delaney,
+"A critique and improvement of the CL common language effect size statistics of McGraw and
+Wong", J. Educational and Behavioral Statistics 25(2), 2000): 0.56 small, 0.64 medium, 0.71
+large, mirrored below 0.5.
 """
 
 from __future__ import annotations
