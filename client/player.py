@@ -133,7 +133,6 @@ class PlayerClient:
         self._closed = False
         self._step_id = random.SystemRandom().randrange(1, 2**31)  # distinct from other clients'
         self._held: dict[str, int] = {}  # device path -> server step its take_control was granted at
-        self._others: dict[str, str] = {}  # of those, the ones another client held at the last read
         self._grant = b""  # what the server granted this client: every command and step carries it
         if transport is None:
             from ais.client.transport_zenoh import ZenohTransport
@@ -331,8 +330,8 @@ class PlayerClient:
         """Raise ControlHeld if another client now holds a device this client held; forget a
         device whose control ended (the watchdog, a reset of the server), so that the next
         command takes it again."""
-        me, others = self.client_id, self._others
-        others.clear()
+        me = self.client_id
+        others: dict[str, str] = {}  # device path -> the client that holds it now
         lost = []
         for path, since in self._held.items():
             if clock.seq <= since:
@@ -372,7 +371,6 @@ class PlayerClient:
             raise ControlHeld(f"aisd server at {self._where}: {why}", device=str(addr), holder=state.holder,
                               holder_label=state.holder_label)
         self._grant = state.grant.encode()
-        self._others.pop(str(addr), None)
         self._held[str(addr)] = state.seq  # clocks up to this step still show the old holder
         return state
 
