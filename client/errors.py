@@ -67,11 +67,13 @@ class DeviceFault(ClientError):
         self.faults = faults
 
 
-def option_error(exc: "ValidationError", options: "dict[str, str] | None" = None) -> ValueError:
+def option_error(exc: "ValidationError", options: "dict[str, str] | None" = None, *,
+                 dashed: bool = True) -> ValueError:
     """The first problem pydantic found in a command's options, as ``--option value: what is
-    wrong`` (a field ``target_e`` is the option ``--target-e`` unless ``options`` names it)."""
+    wrong``: ``options`` maps a field (``eval.time_limit_s``) to its option; another field
+    ``target_e`` is said as ``--target-e`` (as it is, with ``dashed`` False)."""
     err = exc.errors()[0]
     field = ".".join(str(p) for p in err["loc"])
-    name = (options or {}).get(field, "--" + field.replace("_", "-"))
+    name = (options or {}).get(field, "--" + field.replace("_", "-") if dashed else field)
     what = str(err["msg"]).removeprefix("Value error, ")
     return ValueError(f"{name} {err.get('input')!r}: {what[:1].lower()}{what[1:]}")

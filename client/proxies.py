@@ -7,7 +7,7 @@ Arrays are read-only views of the cached sample; copy them to keep a history.
 
 from __future__ import annotations
 
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 from pydantic import BaseModel
@@ -239,7 +239,25 @@ class IrProxy(_RangerProxy[IrData]):
         return self._raw
 
 
-class BlobfinderProxy(_Proxy[BlobfinderData]):
+class _ImageSize:
+    """``width`` and ``height`` of the image a device's data describes."""
+
+    data: Any
+
+    @property
+    def width(self) -> int:
+        """[px] image width (0 before the first image)."""
+        d = self.data
+        return d.width if d is not None else 0
+
+    @property
+    def height(self) -> int:
+        """[px] image height (0 before the first image)."""
+        d = self.data
+        return d.height if d is not None else 0
+
+
+class BlobfinderProxy(_ImageSize, _Proxy[BlobfinderData]):
     """Coloured blobs in the camera image, largest first."""
 
     interface = Interface.BLOBFINDER
@@ -257,18 +275,6 @@ class BlobfinderProxy(_Proxy[BlobfinderData]):
         d = self.data
         return len(d.blobs) if d is not None else 0
 
-    @property
-    def width(self) -> int:
-        """[px] image width (0 before the first read)."""
-        d = self.data
-        return d.width if d is not None else 0
-
-    @property
-    def height(self) -> int:
-        """[px] image height (0 before the first read)."""
-        d = self.data
-        return d.height if d is not None else 0
-
     def __len__(self) -> int:
         return self.count
 
@@ -279,7 +285,7 @@ class BlobfinderProxy(_Proxy[BlobfinderData]):
         return d.blobs[i]
 
 
-class CameraProxy(_Proxy[CameraData]):
+class CameraProxy(_ImageSize, _Proxy[CameraData]):
     """A camera's images (libplayerc++ CameraProxy): width, height, format and the pixels.
 
     The server offers a camera device only when asked for images (``aisd serve --image-hz``);
@@ -305,18 +311,6 @@ class CameraProxy(_Proxy[CameraData]):
             self._image = np.frombuffer(d.image, np.uint8).reshape(shape)  # bytes are immutable: read-only
             self._msg = d
         return self._image
-
-    @property
-    def width(self) -> int:
-        """[px] image width (0 before the first image)."""
-        d = self.data
-        return d.width if d is not None else 0
-
-    @property
-    def height(self) -> int:
-        """[px] image height (0 before the first image)."""
-        d = self.data
-        return d.height if d is not None else 0
 
     @property
     def format(self) -> str:

@@ -18,6 +18,15 @@ from ais.server.node import Node
 WORLD = "B1"  # Pioneer rooms with fixed starts, each with metres of free floor ahead
 
 
+def read_until(client, pred, periods: int = 100) -> bool:
+    """Read up to ``periods`` times until ``pred()`` holds; whether it did."""
+    for _ in range(periods):
+        client.read()
+        if pred():
+            return True
+    return False
+
+
 def free_endpoint() -> str:
     """A tcp endpoint on loopback that nothing listens on right now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:

@@ -23,6 +23,7 @@ import typer
 from pydantic import ValidationError
 
 from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
+from ais.client.errors import option_error
 from ais.client.ga.evolve import EvolveConfig, Progress, canonical_command, checkpoint_path_for, evolve
 from ais.client.ga.jobs import EvalSettings
 from ais.client.stopsignals import exit_code, stop_on_signals
@@ -44,14 +45,6 @@ _OPTIONS = {
     "eval.robot": "--robot", "eval.world": "--world", "eval.time_limit_s": "--time-limit",
     "robot": "--robot", "world": "--world", "time_limit_s": "--time-limit",  # EvalSettings on its own
 }
-
-
-def _option_error(exc: ValidationError) -> ValueError:
-    """The first problem pydantic found, as ``--option value: what is wrong``."""
-    err = exc.errors()[0]
-    field = ".".join(str(p) for p in err["loc"])
-    what = err["msg"].removeprefix("Value error, ")
-    return ValueError(f"{_OPTIONS.get(field, field)} {err.get('input')!r}: {what[:1].lower()}{what[1:]}")
 
 
 def _default_workers(transport: str = "inproc") -> int:
@@ -165,7 +158,7 @@ def evolve_cmd(
         )
         check_transport(transport)
     except ValidationError as exc:
-        raise _fail(_option_error(exc)) from None
+        raise _fail(option_error(exc, _OPTIONS, dashed=False)) from None
     except ValueError as exc:
         raise _fail(exc) from None
     generations, populations, size = cfg.generations, cfg.populations, cfg.size

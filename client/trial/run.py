@@ -92,7 +92,6 @@ def run_trial(
     rng = np.random.default_rng(spec.seed)
     main = (main_factory or MainModule)(seq, b.profile, b.limits, kind=spec.controller, params=b.params, rng=rng)
     name, io, limit = b.robot.name, b.io, b.time_limit_s
-    b.position.take_control()  # before anything moves: ControlHeld names another controller
     b.position.set_motor_enable(True)
     log = TrialLog()
     t_start = float(client.time_s)  # 0 after a reset or on a fresh server

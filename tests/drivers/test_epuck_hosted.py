@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from netutil import hosting
+from netutil import hosting, read_until
 
 from ais.client import BlobfinderProxy, IrProxy, PlayerClient, Position2dProxy
 from ais.client.controller.profile import choose_profile
@@ -18,14 +18,6 @@ from ais.server.hosting import open_host
 EPUCK = resolve_robot("epuck")
 IR = EPUCK.rangers[0]
 WAIT_S = 10.0
-
-
-def _read_until(client: PlayerClient, pred, periods: int = 100) -> bool:
-    for _ in range(periods):
-        client.read()
-        if pred():
-            return True
-    return False
 
 
 @pytest.mark.parametrize("binary", ["true", "false"])
@@ -47,14 +39,14 @@ def test_hosted_epuck_serves_ir_position_and_link_camera(binary: str) -> None:
             assert raw.tolist() == np.round(backend.read().ir_raw).tolist()
             assert np.allclose(ir.ranges, distance_from_raw(IR, raw))
             assert raw[0] > 150 and raw[3] < 100  # front sees the wall, rear nothing
-            assert _read_until(client, lambda: blobs.count > 0)
+            assert read_until(client, lambda: blobs.count > 0)
             assert blobs[0].color == 0xFF0000 and (blobs.width, blobs.height) == (40, 40)
             pos.set_speed(-0.05, 0.0)  # motors off after connect: the wheels stay
-            assert _read_until(client, lambda: True, 5) and emu.speeds == (0, 0)
+            assert read_until(client, lambda: True, 5) and emu.speeds == (0, 0)
             pos.set_motor_enable(True)  # the position2d motor_power request, as aisc run sends it
             pos.set_speed(-0.05, 0.0)  # back away from the wall
             assert emu.wait_until(lambda: emu.speeds[0] < 0, WAIT_S)
-            assert _read_until(client, lambda: pos.x < -0.02)
-            assert _read_until(client, lambda: abs(pos.xspeed + 0.05) < 0.002)  # measured by the counters
-            assert _read_until(client, lambda: ir.raw[0] < raw[0])  # further from it now
+            assert read_until(client, lambda: pos.x < -0.02)
+            assert read_until(client, lambda: abs(pos.xspeed + 0.05) < 0.002)  # measured by the counters
+            assert read_until(client, lambda: ir.raw[0] < raw[0])  # further from it now
         assert emu.speeds == (0, 0)  # the host stopped the wheels at shutdown

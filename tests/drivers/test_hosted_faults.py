@@ -9,7 +9,7 @@ import json
 
 import pytest
 from typer.testing import CliRunner
-from netutil import hosting
+from netutil import hosting, read_until
 
 from ais.client import PlayerClient, Position2dProxy
 from ais.client.cli import app
@@ -21,14 +21,6 @@ from ais.drivers.robot_backend import KinematicBackend, box_walls
 from ais.server.hosting import open_host
 
 WAIT_S = 10.0
-
-
-def _read_until(client: PlayerClient, pred, periods: int = 100) -> bool:
-    for _ in range(periods):
-        client.read()
-        if pred():
-            return True
-    return False
 
 
 def _faulted_read(client: PlayerClient, periods: int = 100) -> DeviceFault | None:
@@ -70,11 +62,11 @@ def test_a_stalled_pioneer_leaves_the_server_and_the_epuck_working() -> None:
             pio.set_speed(0.1, 0.0)  # refused by the driver, counted by the server
             x0 = epk.x
             epk.set_speed(0.05, 0.0)
-            assert _read_until(other, lambda: epk.x > x0 + 0.02)  # the e-puck drives on meanwhile
+            assert read_until(other, lambda: epk.x > x0 + 0.02)  # the e-puck drives on meanwhile
             assert client.server_stats().bad_commands >= bad + 1
             # The line carries again: the Pioneer is back without a restart.
-            assert _read_until(other, lambda: p2os.faults() == {}, 200)
+            assert read_until(other, lambda: p2os.faults() == {}, 200)
             client.read()  # no fault now
             pio.set_speed(0.2, 0.0)
             assert pemu.wait_until(lambda: pemu.setpoint == (0.2, 0.0), WAIT_S)
-            assert _read_until(client, lambda: pio.xspeed > 0.15)
+            assert read_until(client, lambda: pio.xspeed > 0.15)

@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from netutil import hosting
+from netutil import hosting, read_until
 
 from ais.client import BlobfinderProxy, PlayerClient, Position2dProxy, SonarProxy
 from ais.client.controller.profile import choose_profile
@@ -35,14 +35,6 @@ def emulated():
     emu.stop()
 
 
-def _read_until(client: PlayerClient, pred, periods: int = 100) -> bool:
-    for _ in range(periods):
-        client.read()
-        if pred():
-            return True
-    return False
-
-
 def test_hosted_p2os_serves_position_and_sonar_with_no_world(emulated) -> None:
     emu, backend = emulated
     host = open_host(["pioneer"], ["p2os"], driver_options={"p2os": {"device": emu.path}})
@@ -63,17 +55,17 @@ def test_hosted_p2os_serves_position_and_sonar_with_no_world(emulated) -> None:
         assert np.allclose(sonar.ranges, backend.read().ranges["sonar"], atol=0.0006)
         pos.set_speed(0.3, 0.0)  # motors off after connect (Player's semantics): nothing moves
         assert emu.wait_until(lambda: emu.stats.commands[Cmd.ENABLE] == 1, WAIT_S)  # the ENABLE 0 of connect
-        assert _read_until(client, lambda: True, 5) and emu.stats.commands[Cmd.VEL] == 0 and not emu.motors_on
+        assert read_until(client, lambda: True, 5) and emu.stats.commands[Cmd.VEL] == 0 and not emu.motors_on
         pos.set_motor_enable(True)  # the position2d motor_power request, as aisc run sends it
         assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
         pos.set_speed(0.3, math.radians(20))
-        assert _read_until(client, lambda: pos.x > 0.25)
+        assert read_until(client, lambda: pos.x > 0.25)
         assert pos.xspeed == pytest.approx(0.3, abs=0.002) and pos.yaw > 0.05
         assert emu.setpoint == pytest.approx((0.3, math.radians(20)), abs=0.01)
         pos.set_motor_enable(False)
         assert emu.wait_until(lambda: not emu.motors_on, WAIT_S)
         pos.set_odometry(1.0, -1.0, 0.5)
-        assert _read_until(client, lambda: abs(pos.x - 1.0) < 0.01 and abs(pos.yaw - 0.5) < 0.01)
+        assert read_until(client, lambda: abs(pos.x - 1.0) < 0.01 and abs(pos.yaw - 0.5) < 0.01)
         pos.set_speed(0.2, 0.0)  # motors off: the command carries that state, the robot stays
         assert emu.wait_until(lambda: emu.stats.commands[Cmd.STOP] == 1, WAIT_S) and emu.setpoint == (0.0, 0.0)
         pos.set_motor_enable(True)
@@ -98,7 +90,7 @@ def test_hosted_p2os_with_a_camera_file_offers_the_blobfinder(emulated, tmp_path
                                                                       "colors": "paper"}})
     with hosting(host) as node, PlayerClient(node.endpoints[0], timeout_s=WAIT_S) as client:
         blobs = BlobfinderProxy(client, robot="pioneer")
-        assert _read_until(client, lambda: blobs.count > 0)
+        assert read_until(client, lambda: blobs.count > 0)
         b = blobs[0]
         assert (blobs.width, blobs.height) == (80, 60)
         # columns 200-259 of 320 are 50-64 of 80, rows 60-179 of 240 are 15-44 of 60
