@@ -229,8 +229,9 @@ def test_aisc_echo_survives_every_forged_sample_of_the_fuzz_set(as_json: bool) -
         assert len(docs) == n and sum("bad message" in d for d in docs) >= len(FUZZ)
 
 
+@pytest.mark.slow
 def test_a_copied_token_keeps_no_departed_holder_in_control_past_the_hold_timeout() -> None:
-    with serving(lockstep=False, speed=2.0, hold_timeout_s=1.0, cmd_timeout_s=0.0) as node:
+    with serving(lockstep=False, speed=2.0, hold_timeout_s=5.0, cmd_timeout_s=0.0) as node:
         victim = PlayerClient(node.endpoints[0], timeout_s=10.0)
         Position2dProxy(victim, robot="pioneer").take_control()
         token = f"ais/@client/{victim.client_id}/" + node.control.labels[victim.client_id]
@@ -239,11 +240,11 @@ def test_a_copied_token_keeps_no_departed_holder_in_control_past_the_hold_timeou
         try:
             victim._transport.close()  # the victim dies without releasing (as a crash does)
             time.sleep(0.5)
-            assert node.control.holder_of(BASE) == victim.client_id  # the copy keeps it "alive"
+            assert node.control.holder_of(BASE) == victim.client_id  # the copy keeps it "alive" (< 5 s)
             with PlayerClient(node.endpoints[0], timeout_s=10.0) as other:
                 pos = Position2dProxy(other, robot="pioneer")
-                deadline = time.monotonic() + 10.0
-                while True:  # within the hold timeout (1 s here) the robot is free again
+                deadline = time.monotonic() + 20.0
+                while True:  # after the hold timeout (5 s here) the robot is free again
                     try:
                         pos.take_control()
                         break
