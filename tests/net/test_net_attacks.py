@@ -238,6 +238,7 @@ def test_a_copied_token_keeps_no_departed_holder_in_control_past_the_hold_timeou
         copier = _stranger(node.endpoints[0])
         copy = copier.liveliness().declare_token(token)  # the same key: the victim looks alive
         try:
+            time.sleep(1.0)  # the copy reaches aisd first (else the victim's leaving is seen alone)
             victim._transport.close()  # the victim dies without releasing (as a crash does)
             time.sleep(0.5)
             assert node.control.holder_of(BASE) == victim.client_id  # the copy keeps it "alive" (< 5 s)
