@@ -108,7 +108,10 @@ def test_lockstep_steps_only_by_the_holder() -> None:
             pos_a.set_speed(0.2, 0.0)  # a takes control
             a.reset(0)
             a.read()
-            b.read()  # the frames a's steps made so far: b takes them as they are
+            for _ in range(5):  # the frames a's steps made so far, as they reach b
+                b.read()
+                if b.seq == a.seq:
+                    break
             assert b.seq == a.seq
             seq, steps = a.seq, a.server_stats().steps
             got: list[int | None] = []
