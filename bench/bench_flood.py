@@ -7,16 +7,29 @@ Zenoh client sessions one after the other; each puts ``--puts`` payloads of ``--
 ``--key``/<session>/<i> and closes. Prints aisd's resident memory (VmRSS) before, after each
 session and 2 s after the last, and the growth per session. aisd's sessions take in at most
 ``DEFAULT_MAX_MESSAGE_BYTES`` a message (ais.proto.transport), so every one of these puts is
-dropped on arrival; what this measures is what Zenoh keeps all the same.
+dropped on arrival; what this measures is what Zenoh keeps all the same. The flooding sessions are
+plain zenoh clients with Zenoh's defaults (shared memory on), as an attacker's would be.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
+import zenoh
+
 from ais.client.embedded import EmbeddedServer
-from ais.proto.transport import DEFAULT_MAX_MESSAGE_BYTES, open_session, session_config
+from ais.proto.transport import DEFAULT_MAX_MESSAGE_BYTES
+
+
+def attacker_config(endpoint: str) -> zenoh.Config:
+    """A plain zenoh client's config: Zenoh's defaults (shared memory on), nothing of ours."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return conf
 
 
 def rss_mib(pid: int) -> float:
@@ -43,7 +56,7 @@ def main() -> None:
         print(f"aisd limit {DEFAULT_MAX_MESSAGE_BYTES / 2**20:g} MiB a message; {a.sessions} sessions x {a.puts}"
               f" puts x {a.mib:g} MiB on {a.key}/..; aisd VmRSS at start {r0:.0f} MiB")
         for s in range(a.sessions):
-            sess = open_session(session_config(mode="client", connect=[srv.endpoint]))
+            sess = zenoh.open(attacker_config(srv.endpoint))
             for i in range(a.puts):
                 sess.put(f"{a.key}/{s}/{i}", blob)
             sess.close()

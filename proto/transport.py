@@ -11,7 +11,8 @@ be laid underneath; the explicit options win. Which file, in this order of prece
 
 Over the file the explicit options are laid: ``mode``, ``listen``/``connect`` endpoints when
 given (so aisd's ``--listen`` and the client's endpoint replace the file's), and multicast
-scouting (always the option's value, off by default). Relative file paths inside the file
+scouting (always the option's value, off by default), at most 4 MiB a message and shared memory
+off (unless the file says otherwise; the reasons are at the constants below). Relative file paths inside the file
 (TLS certificates and keys, the user/password dictionary, public-key files) are taken
 relative to the file's own directory, so a directory of configuration and certificates can be
 moved as a whole (deploy/make-certs.sh writes one).
@@ -87,6 +88,15 @@ def _load_file(path: Path, origin: str) -> zenoh.Config:
 DEFAULT_MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 _ZENOH_MAX_MESSAGE_BYTES = 1 << 30  # zenoh's default: a file that leaves it there did not set it
 
+# Zenoh's shared-memory transport is on by default (since 1.x: `transport/shared_memory` with
+# `transport_optimization.pool_size` 16 MiB, eclipse-zenoh/zenoh DEFAULT_CONFIG.json5). A peer on
+# the same host that sends large payloads then has this process map its 16 MiB segment, and the
+# mapping outlives the peer's session: measured with plain zenoh routers (bench/bench_flood.py),
+# each new session of 10 x 10 MB puts left 16-17 MiB of RssShmem behind, without bound, and
+# 0.25 MiB with shared memory off. Our messages are small and cross tcp, so nothing is lost by
+# turning it off; a config file that names `shared_memory` keeps its own setting.
+_SHM_KEY = "transport/shared_memory/enabled"
+
 
 def session_config(
     *,
@@ -107,8 +117,11 @@ def session_config(
     if path is not None:
         origin = f" (from ${CONFIG_ENV})" if config_file is None else ""
         conf = _load_file(path, origin)
+        names_shm = "shared_memory" in path.read_text(errors="replace")
     else:
-        conf = zenoh.Config()
+        conf, names_shm = zenoh.Config(), False
+    if not names_shm:
+        conf.insert_json5(_SHM_KEY, "false")
     conf.insert_json5("mode", json.dumps(mode))
     for ep in (listen or []) + (connect or []):
         if "/" not in ep or ep.split("/", 1)[0] not in _PROTOCOLS:

@@ -78,3 +78,12 @@ def test_zenoh_errors_lose_their_rust_source_locations():
     err = RuntimeError("Unable to connect to any of [Single(tls/localhost:1)]!  at /root/.cargo/git/checkouts/"
                        "zenoh-9c599d5ef3e0480e/cc83980/zenoh/src/net/runtime/orchestrator.rs:447.")
     assert clean_zenoh_error(err) == "Unable to connect to any of [Single(tls/localhost:1)]!"
+
+
+def test_shared_memory_is_off_unless_a_file_names_it(tmp_path):
+    # On, a same-host peer's 16 MiB segment stays mapped after its session: see test_flood_memory.
+    assert _get(session_config(mode="router", listen=["tcp/127.0.0.1:1"]), "transport/shared_memory/enabled") is False
+    other = _file(tmp_path / "o.json5", {"queries_default_timeout": 1234})
+    assert _get(session_config(mode="client", config_file=other), "transport/shared_memory/enabled") is False
+    own = _file(tmp_path / "shm.json5", {"transport": {"shared_memory": {"enabled": True}}})
+    assert _get(session_config(mode="client", config_file=own), "transport/shared_memory/enabled") is True
