@@ -262,6 +262,10 @@ from ais.client.calibrate.cli import calibrate_cmd  # noqa: E402  (issue 12)
 
 app.command("calibrate")(calibrate_cmd)
 
+from ais.client.calibrate.transfer_cli import calibrate_transfer_cmd  # noqa: E402  (issue 21)
+
+app.command("calibrate-transfer")(calibrate_transfer_cmd)
+
 from ais.client.tools.cli import register as _register_tools  # noqa: E402  (devices, echo, record, replay, view)
 
 _register_tools(app)

@@ -134,3 +134,28 @@ def to_velocity(
     if max_yaw_rate_radps is not None:
         w = min(max(w, -max_yaw_rate_radps), max_yaw_rate_radps)
     return v, w
+
+
+def turning_wheels(gene: Gene) -> list[Wheels]:
+    """Every turning state a gene can command, as wheel speeds [psi/s] (R != L).
+
+    What ``BehaviourRunner`` sends while this gene turns: the turn segments of types 1 and 2,
+    the one turn of types 3, 4 and 5, and type 6's turns towards a blob on either side. A gene
+    that never turns (a zero cut, or F = 0 for a wanderer) gives none. Turning tests of
+    equation (8)'s zeta use these, so zeta is matched on the turns the genes will make.
+    """
+    s = float(gene.S)
+    if gene.T == 1:
+        out = [_turn(s, gene.A, gene.D)] if gene.F > 0 else []
+    elif gene.T == 2:
+        out = [_turn(s, gene.Ra, RIGHT), _turn(s, gene.A, LEFT)] if gene.F > 0 else []
+    elif gene.T == 3:
+        out = [_turn(s, gene.A, gene.D)]
+    elif gene.T == 4:
+        out = [Wheels(-s, s) if gene.D == LEFT else Wheels(s, -s)]
+    elif gene.T == 5:
+        cut = -s * (1.0 - gene.A / 100.0)
+        out = [Wheels(-s, cut) if gene.D == LEFT else Wheels(cut, -s)]
+    else:
+        out = [_turn(s, gene.A, LEFT), _turn(s, gene.A, RIGHT)]
+    return [w for w in out if w.right != w.left]

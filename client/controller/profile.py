@@ -10,6 +10,7 @@ replaced by a file (``--profile``) or have single values overridden.
 
 from __future__ import annotations
 
+import json
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -100,6 +101,9 @@ class RobotProfile(_Spec):
     distance: DistanceSpec
     transfer: TransferSpec
     blobfinder: BlobSpec = BlobSpec()
+    provenance: dict[str, str] = Field(
+        default_factory=dict,
+        description="dotted field -> where its value comes from (what was measured, the command, the seeds)")
 
     def with_overrides(self, **values: Any) -> "RobotProfile":
         """A copy with dotted fields replaced, e.g. ``{'transfer.zeta': 1.2}``; validated."""
@@ -110,6 +114,31 @@ class RobotProfile(_Spec):
             return RobotProfile.model_validate(data)
         except ValidationError as exc:
             raise ValueError(f"profile {self.name} with overrides {values}: {first_error(exc)}") from None
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def profile_text(profile: RobotProfile, header: str = "") -> str:
+    """The profile as a TOML file that ``load_profile`` reads back equal (a provenance table last)."""
+    data = profile.model_dump()
+    lines = [f"# {h}".rstrip() for h in header.splitlines()]
+    for key in ("name", "description", "platform", "drivers"):
+        lines.append(f"{key} = {_toml_value(data[key])}")
+    for section in ("distance", "transfer", "blobfinder"):
+        lines += ["", f"[{section}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items() if v is not None]
+    if data["provenance"]:
+        lines += ["", "[provenance]"]
+        lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in sorted(data["provenance"].items())]
+    return "\n".join(lines) + "\n"
 
 
 class ProfileError(ValueError):
@@ -133,10 +162,14 @@ def builtin_profiles() -> dict[str, RobotProfile]:
 
 
 def choose_profile(platform: str, driver: str) -> RobotProfile:
-    """The shipped profile for a robot platform and driver (e.g. pioneer + sim -> pioneer-sim)."""
+    """The shipped profile for a robot platform and driver (e.g. pioneer + sim -> pioneer-sim).
+
+    Measured profiles (those with a provenance, written by ``aisc calibrate-transfer``) are
+    chosen by name only (``--profile``), so adding one never changes a default run.
+    """
     profiles = builtin_profiles()
     for prof in profiles.values():
-        if prof.platform == platform and driver in prof.drivers:
+        if prof.platform == platform and driver in prof.drivers and not prof.provenance:
             return prof
     known = ", ".join(f"{p.platform}+{'/'.join(p.drivers)} -> {p.name}" for p in profiles.values())
     raise ProfileError(

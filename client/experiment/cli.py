@@ -145,16 +145,21 @@ def experiment_cmd(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="no progress; print a JSON summary at the end")] = False,
     new: Annotated[Optional[str], typer.Option("--new", help="start a new experiment of this name in the db")] = None,
+    profile: Annotated[Optional[str], typer.Option("--profile", help="robot profile, a shipped name or a .toml"
+                                                   " (default: the one for the robot's platform and driver)")]
+    = None,
 ) -> None:
     """Run the paper's trials (pairs of idiotypic and RL-only trials per world) into a database; resumable."""
     from ais.client.controller.params import load_params
     from ais.client.embedded import check_transport, default_workers
-    from ais.client.experiment.run import run_experiment
+    from ais.client.controller.profile import resolve_profile
+    from ais.client.experiment.run import profile_digest, run_experiment
     from ais.client.trial import load_genes
 
     cmd = "experiment"
     try:
         ctrl = load_params(params) if params is not None else None
+        prof = resolve_profile(profile) if profile is not None else None
         if workers < 0:
             raise ValueError(f"--workers {workers}: must be >= 1 (or 0 for the default)")
         if workers and scheduler:
@@ -168,6 +173,7 @@ def experiment_cmd(
             controllers=tuple(c.strip() for c in controllers.split(",") if c.strip()), robot=robot, seed=seed,
             genes_digest=seq.digest(), max_time_s=max_time,
             params_digest=ctrl.digest() if ctrl is not None else "",
+            profile_digest=profile_digest(prof),
         )
         check_names(list(settings.worlds), settings.robot)
     except ValidationError as exc:
@@ -179,7 +185,7 @@ def experiment_cmd(
     try:
         with stop_on_signals():  # SIGTERM, SIGHUP: as Ctrl-C (finished trials are stored)
             summary = run_experiment(db, settings, seq, new=new, workers=n_workers, scheduler=scheduler,
-                                     progress=bars, params=ctrl, transport=transport)
+                                     progress=bars, params=ctrl, transport=transport, profile=prof)
     except KeyboardInterrupt as exc:
         bars.close()
         typer.echo("aisc experiment: interrupted; finished trials are stored: rerun the same command to resume",

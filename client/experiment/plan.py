@@ -42,6 +42,8 @@ class ExperimentSettings(BaseModel):
     genes_digest: str = Field(description="sha256 of the genetic sequence (canonical text)")
     params_digest: str = Field("", description="sha256 of the controller params file; '' = defaults")
     max_time_s: float | None = Field(None, gt=0, description="[s] trial limit; None = each world's own")
+    profile_digest: str = Field("", description="sha256 of the robot profile given (--profile); '' = the one"
+                                " chosen for the robot's platform and driver")
 
     @field_validator("worlds", "controllers")
     @classmethod

@@ -6,6 +6,8 @@ Resuming is running the same settings again: trials stored as ``ok`` are skipped
 
 from __future__ import annotations
 
+import hashlib
+
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -18,6 +20,7 @@ from ais.client.experiment.plan import ExperimentSettings, PlannedTrial, plan_tr
 from ais.client.experiment.runner import TrialTask, run_tasks
 from ais.client.experiment.store import Store, TrialRecord
 from ais.client.controller.params import ControllerParams
+from ais.client.controller.profile import RobotProfile, profile_text
 from ais.client.trial import TrialSpec
 
 
@@ -53,6 +56,11 @@ class RunSummary:
         return dict(self.__dict__)
 
 
+def profile_digest(profile: RobotProfile | None) -> str:
+    """sha256 of a profile's canonical text ('' for None: the robot's own default profile)."""
+    return "" if profile is None else hashlib.sha256(profile_text(profile).encode()).hexdigest()
+
+
 def run_experiment(
     db: str | Path,
     settings: ExperimentSettings,
@@ -64,6 +72,7 @@ def run_experiment(
     progress: Progress | None = None,
     params: ControllerParams | None = None,
     transport: str = "inproc",
+    profile: RobotProfile | None = None,
 ) -> RunSummary:
     """Run every planned trial not yet stored as ok; returns the summary. ``transport``: how
     local workers reach their servers ("inproc" or "zenoh"; the results are the same)."""
@@ -71,6 +80,8 @@ def run_experiment(
         raise ValueError("the genes do not match the settings' genes_digest")
     if (params.digest() if params is not None else "") != settings.params_digest:
         raise ValueError("the controller params do not match the settings' params_digest")
+    if profile_digest(profile) != settings.profile_digest:
+        raise ValueError("the robot profile does not match the settings' profile_digest")
     w0 = time.perf_counter()
     with Store(db) as store:
         name, created = store.open_experiment(settings, new)
@@ -82,8 +93,8 @@ def run_experiment(
                              scheduler=scheduler)
         tasks = [TrialTask(experiment=name, world=p.world, pair=p.pair, world_seed=p.world_seed,
                            spec=TrialSpec(robot=settings.robot, controller=p.controller, genes=genes,
-                                          params=params, max_time_s=settings.max_time_s, seed=p.controller_seed,
-                                          reset=False),
+                                          params=params, profile=profile, max_time_s=settings.max_time_s,
+                                          seed=p.controller_seed, reset=False),
                            genes_digest=settings.genes_digest, params_digest=settings.params_digest)
                  for p in todo]
         if progress is not None:
