@@ -48,16 +48,28 @@ def _colls(ts: Sequence[TrialRecord]) -> list[float]:
     return [float(t.collisions) for t in ts]  # type: ignore[arg-type]
 
 
+def _contacts(ts: Sequence[TrialRecord]) -> list[float]:
+    return [float(t.contacts) for t in ts if t.contacts is not None and t.contacts >= 0]
+
+
 def table3(trials: Sequence[TrialRecord]) -> list[Row]:
-    """Per world and controller: n, median and IQR of time and collisions, fail %; and the paper's."""
+    """Per world and controller: n, median and IQR of time and collisions, fail %; and the paper's.
+
+    Also the physical contacts the simulator counted (median, IQR): the paper's count in its
+    real-world W4 ("collisions" there are what an observer saw), beside the antigen count its
+    simulated worlds report. None where the server did not count them.
+    """
     rows = []
     for (world, ctrl), ts in group(trials).items():
         tm, ti = median_iqr(_times(ts))
         cm, ci = median_iqr(_colls(ts))
+        contacts = _contacts(ts)
+        km, ki = median_iqr(contacts) if contacts else (None, None)
         p = paper.TABLE3.get((world, ctrl))
         rows.append({
             "world": world, "controller": ctrl, "n": len(ts),
             "time_median_s": tm, "time_iqr_s": ti, "collisions_median": cm, "collisions_iqr": ci,
+            "contacts_median": km, "contacts_iqr": ki,
             "fail_percent": fail_percent([bool(t.completed) for t in ts]),
             "paper_time_median_s": p.time_median_s if p else None,
             "paper_time_iqr_s": p.time_iqr_s if p else None,
@@ -157,13 +169,14 @@ def table3_md(rows: Sequence[Row]) -> str:
     for r in rows:
         name = CONTROLLER_NAMES.get(r["controller"], r["controller"])
         body.append([r["world"], name, "ours", str(r["n"]), _fmt(r["time_median_s"], 1), _fmt(r["time_iqr_s"], 1),
-                     _fmt(r["collisions_median"], 1), _fmt(r["collisions_iqr"], 1), _fmt(r["fail_percent"], 0)])
+                     _fmt(r["collisions_median"], 1), _fmt(r["collisions_iqr"], 1), _fmt(r["contacts_median"], 1),
+                     _fmt(r["contacts_iqr"], 1), _fmt(r["fail_percent"], 0)])
         if r["paper_time_median_s"] is not None:
             body.append(["", "", "paper", "30", _fmt(float(r["paper_time_median_s"]), 0),
                          _fmt(float(r["paper_time_iqr_s"]), 0), _fmt(r["paper_collisions_median"], 1),
-                         _fmt(r["paper_collisions_iqr"], 1), _fmt(float(r["paper_fail_percent"]), 0)])
-    return _md(["World", "Controller", "", "n", "time med (s)", "time IQR (s)", "coll. med", "coll. IQR", "F %"],
-               body)
+                         _fmt(r["paper_collisions_iqr"], 1), "", "", _fmt(float(r["paper_fail_percent"]), 0)])
+    return _md(["World", "Controller", "", "n", "time med (s)", "time IQR (s)", "coll. med", "coll. IQR",
+                "contacts med", "contacts IQR", "F %"], body)
 
 
 def table4_md(rows: Sequence[Row]) -> str:

@@ -88,10 +88,11 @@ def test_median_iqr_fail_mean() -> None:
 
 
 def _rec(world: str, ctrl: str, pair: int, t: float, c: int, done: bool = True, e: float = 0.0,
-         status: str = "ok") -> TrialRecord:
+         status: str = "ok", contacts: int | None = None) -> TrialRecord:
     return TrialRecord(experiment="x", world=world, controller=ctrl, pair=pair, robot="pioneer", world_seed=pair,
                        controller_seed=pair, genes_digest="g", params_digest="", status=status, version="t",
-                       completed=done, time_s=t, collisions=c, idiotypic_difference_rate=e, selections=10)
+                       completed=done, time_s=t, collisions=c, idiotypic_difference_rate=e, selections=10,
+                       contacts=2 * c + 1 if contacts is None else contacts)
 
 
 @pytest.fixture
@@ -115,9 +116,13 @@ def test_table3_by_hand(hand_trials: list[TrialRecord]) -> None:
     assert (i["paper_time_median_s"], r["paper_time_iqr_s"], r["paper_fail_percent"]) == (148, 277, 17)
     assert rows[("Q", "idiotypic")]["paper_time_median_s"] is None
     md = table3_md(table3(hand_trials))
-    assert "| W1 | idiotypic | ours | 3 | 120.0 | 20.0 | 1.0 | 1.0 | 0 |" in md
-    assert "|  |  | paper | 30 | 148 | 109 | 1.0 | 2.0 | 0 |" in md
-    assert "| W1 | RL-only | ours | 3 | 300.0 | 350.0 | 2.0 | 1.0 | 33 |" in md
+    assert (i["contacts_median"], i["contacts_iqr"]) == (3.0, 2.0)  # contacts 1 3 5
+    assert "| W1 | idiotypic | ours | 3 | 120.0 | 20.0 | 1.0 | 1.0 | 3.0 | 2.0 | 0 |" in md
+    assert "|  |  | paper | 30 | 148 | 109 | 1.0 | 2.0 |  |  | 0 |" in md
+    assert "| W1 | RL-only | ours | 3 | 300.0 | 350.0 | 2.0 | 1.0 | 5.0 | 2.0 | 33 |" in md
+    # A server that counts no contacts (-1) leaves the column empty rather than wrong.
+    none = table3([_rec("W1", "rl", k, 100, 1, contacts=-1) for k in range(3)])
+    assert none[0]["contacts_median"] is None
 
 
 def test_table4_by_hand(hand_trials: list[TrialRecord]) -> None:
