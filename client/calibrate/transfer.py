@@ -29,6 +29,7 @@ from ais.client.calibrate.thresholds import (
     ThresholdCandidate,
     search_thresholds,
 )
+from ais.client.calibrate.grouping import GROUPINGS, group_by_position
 from ais.client.calibrate.turning import CalibrationError, ZetaResult, match_zeta, run_turns, test_wheels, turn_ratio
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.params import ControllerParams
@@ -57,6 +58,7 @@ class TransferPlan:
     min_completion: float = 0.95
     workers: int = 1
     transport: str = "inproc"
+    grouping: str = "paper"  # or "position" (grouping.py): the target's right/rear/left sensors
 
 
 @dataclass
@@ -86,6 +88,18 @@ def _turns(client, robot: str, profile: RobotProfile, plan: TransferPlan):
     return run
 
 
+def _ranger_poses(client, robot: str, profile: RobotProfile):
+    """The poses of the profile's distance sensors, as the server describes them."""
+    from ais.client import IrProxy, SonarProxy
+    from ais.client.trial.bind import pick_robot
+
+    info = client.world_info()
+    name = info.robots[0].name if robot.endswith(".toml") and len(info.robots) == 1 else pick_robot(info, robot).name
+    proxy = (SonarProxy if profile.distance.interface == "sonar" else IrProxy)(client, robot=name,
+                                                                               index=profile.distance.index)
+    return proxy.request_geom().poses
+
+
 def calibrate_transfer(base: RobotProfile, genes: GeneticSequence, params: ControllerParams | None, plan: TransferPlan,
                        *, name: str, command: str = "", progress: ProgressFn | None = None) -> TransferResult:
     """Measure zeta (and tau1, tau2) for ``base``'s robot; a new profile called ``name``.
@@ -103,8 +117,11 @@ def calibrate_transfer(base: RobotProfile, genes: GeneticSequence, params: Contr
     src_profile = plan.source_profile or resolve_profile("epuck")
     wheels = test_wheels(genes)
     say(f"turning tests: {len(wheels)} wheel pairs of the genes, {plan.drive_s:g} s each")
+    if plan.grouping not in GROUPINGS:
+        raise CalibrationError(f"grouping {plan.grouping!r}: choose from {', '.join(GROUPINGS)}")
     with open_embedded(plan.floor, [plan.source_robot], seed=plan.seed, transport=plan.transport) as src:
         source = _turns(src.client, plan.source_robot, src_profile, plan)(src_profile.transfer.zeta, wheels)
+        source_poses = _ranger_poses(src.client, plan.source_robot, src_profile)
     from ais.client.calibrate.turning import check_turned
 
     check_turned(source, f"source {plan.source_robot} in {plan.floor}")
@@ -119,8 +136,19 @@ def calibrate_transfer(base: RobotProfile, genes: GeneticSequence, params: Contr
         client = getattr(target, "client", target)
         turn = _turns(client, plan.target_robot, base, plan)
         zeta = match_zeta(lambda z: turn_ratio(source, turn(z, wheels), f"target {where}"), progress=say)
+        target_poses = _ranger_poses(client, plan.target_robot, base)
     today = _dt.date.today().isoformat()
     provenance = dict(base.provenance)
+    if plan.grouping == "position":
+        d = src_profile.distance
+        groups = group_by_position(source_poses, {"right": d.right, "rear": d.rear, "left": d.left}, target_poses)
+        say("grouping by position: " + ", ".join(f"{k} {v}" for k, v in groups.items()))
+        for k, v in groups.items():
+            provenance[f"distance.{k}"] = (
+                f"{v}: by position (each {base.distance.interface} joins the group of the {plan.source_robot}"
+                f" {d.interface} sensor nearest in bearing from the centre, poses from the servers' ranger geom;"
+                f" the paper's grouping was {getattr(base.distance, k)}); {command or 'calibrate_transfer()'}; {today}")
+        base = base.with_overrides(**{f"distance.{k}": v for k, v in groups.items()})
     provenance["transfer.zeta"] = (
         f"{zeta.zeta:.4f}: median turn ratio {zeta.ratio:.3f} against {plan.source_robot} (zeta"
         f" {src_profile.transfer.zeta:g}) over {len(wheels)} turning wheel pairs of genes {genes.digest()[:12]},"

@@ -3,7 +3,8 @@
     aisc calibrate-transfer --out pioneer-sim-transfer.toml [--name N] [--profile BASE]
         [--robot pioneer] [--connect ENDPOINT] [--genes FILE] [--params FILE]
         [--floor T1] [--world C1 --world C2] [--runs 4] [--seed 0] [--tau1 0.15,0.2,...]
-        [--tau2 0.04,...] [--min-completion 0.95] [--no-thresholds] [--workers N]
+        [--tau2 0.04,...] [--min-completion 0.95] [--no-thresholds] [--grouping paper|position]
+        [--workers N]
 
 Prints its progress; writes the profile only when every measurement succeeded (exit 0); bad
 input or a calibration that cannot give a value (a robot that does not turn, worlds no
@@ -64,6 +65,9 @@ def calibrate_transfer_cmd(
                                                   " complete")] = 0.95,
     thresholds: Annotated[bool, typer.Option("--thresholds/--no-thresholds", help="search tau1 and tau2 (else"
                                              " the base profile's stay)")] = True,
+    grouping: Annotated[str, typer.Option("--grouping", help="the target's right/rear/left sensors: 'paper' (the"
+                                          " base profile's) or 'position' (nearest e-puck sensor by bearing)")]
+    = "paper",
     workers: Annotated[int, typer.Option("--workers", help="worker processes (default: one per CPU)")] = 0,
     transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
 ) -> None:
@@ -92,7 +96,7 @@ def calibrate_transfer_cmd(
         plan = TransferPlan(target_robot=robot, connect=connect, floor=floor, thresholds=thresholds, worlds=worlds,
                             runs=runs, seed=seed, tau1_m=_floats(tau1, "--tau1"), tau2_m=_floats(tau2, "--tau2"),
                             min_completion=min_completion, workers=workers or default_workers(transport),
-                            transport=transport)
+                            transport=transport, grouping=grouping)
         command = "aisc calibrate-transfer " + " ".join(shlex.quote(a) for a in sys.argv[1:] if a != "calibrate-transfer")
         with stop_on_signals():
             result = calibrate_transfer(base, seq, ctrl, plan, name=name or out.stem, command=command,
