@@ -203,6 +203,8 @@ class ServerStats(Message):
     refused_takes: int = Field(0, ge=0, description="takes refused (held by another, no live token, bad proof)")
     watchdog_stops: int = Field(0, ge=0, description="times the command watchdog stopped a base")
     cmd_timeout_s: float = Field(0.0, ge=0, description="[s] the command watchdog's timeout; 0: off")
+    ros2: dict[str, int] = Field(
+        default_factory=dict, description="the ROS 2 bridge's counters (aisd serve --ros2; docs/ros2.md); empty when off")
 
 
 @register("sim.map_req")

@@ -2,6 +2,8 @@
 
     aisd serve --robot pioneer --world W2 [--lockstep] [--listen tcp/0.0.0.0:7447]
     aisd serve --robot pioneer --driver p2os --device /dev/ttyUSB0 [--baud 9600] [--camera 0 --colors FILE]
+    aisd serve --robot pioneer --world W2 --ros2 [--ros-domain 0]   # also on the ROS 2 graph (docs/ros2.md)
+    aisd serve --robot pioneer --driver ros2 --ros-connect tcp/127.0.0.1:7447 --listen tcp/0.0.0.0:7448
     aisd emulate pioneer --world W3      # a Pioneer's firmware on a pty, moving a simulated robot
     aisd worlds
     aisd robots
@@ -64,11 +66,12 @@ def _fail(exc: BaseException) -> "typer.Exit":
 
 
 def _hardware_options(drivers: list[str], **values: object) -> dict[str, dict[str, object]] | None:
-    """--device/--baud/--camera/--colors as options of every driver in use that owns no world."""
+    """--device/--baud/--camera/--colors as options of every driver in use that owns no world
+    and talks to hardware (not ros2, whose robot is on the ROS 2 graph)."""
     opts = {k: v for k, v in values.items() if v is not None}
     if not opts:
         return None
-    targets = [d for d in dict.fromkeys(drivers) if not load_driver(d).owns_world]
+    targets = [d for d in dict.fromkeys(drivers) if not load_driver(d).owns_world and d != "ros2"]
     if not targets:
         given = ", ".join(f"--{k}" for k in opts)
         raise ValueError(f"{given}: options of a hardware driver (--driver p2os, --driver epuck); the simulator takes none")
@@ -100,6 +103,33 @@ def _with_image_options(drivers: list[str], hw: dict[str, dict[str, object]] | N
     out = {k: dict(v) for k, v in (hw or {}).items()}
     for d in dict.fromkeys(drivers or ["sim"]):
         out.setdefault(d, {}).update(opts)
+    return out
+
+
+def ros_domain_of(option: int | None) -> int:
+    """--ros-domain, else $ROS_DOMAIN_ID (as ROS 2 reads it), else 0; ValueError naming the bad value."""
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip() if option is None else str(option)
+    if not text:
+        return 0
+    where = "--ros-domain" if option is not None else "$ROS_DOMAIN_ID"
+    if not text.isdigit() or not 0 <= int(text) <= 232:
+        raise ValueError(f"{where} {text!r}: a ROS domain id from 0 to 232")
+    return int(text)
+
+
+def _with_ros2_options(drivers: list[str], hw: dict[str, dict[str, object]] | None, domain: int | None,
+                       connect: str | None) -> dict[str, dict[str, object]] | None:
+    """--ros-domain/--ros-connect as the ros2 driver's options (when a robot uses that driver)."""
+    if "ros2" not in drivers:
+        if connect is not None:
+            raise ValueError("--ros-connect: an option of the ros2 driver (--driver ros2)")
+        return hw
+    out = {k: dict(v) for k, v in (hw or {}).items()}
+    opts = out.setdefault("ros2", {})
+    if domain is not None:
+        opts["domain"] = domain
+    if connect is not None:
+        opts["connect"] = connect
     return out
 
 
@@ -162,6 +192,17 @@ def serve(
         typer.Option("--hold-timeout", help="(s) a controller that sends nothing with its grant this long loses"
                      " control; 0 turns it off"),
     ] = 30.0,
+    ros2: Annotated[
+        bool, typer.Option("--ros2", help="also publish the robots to ROS 2 over rmw_zenoh's format (docs/ros2.md)")
+    ] = False,
+    ros_domain: Annotated[
+        Optional[int],
+        typer.Option("--ros-domain", help="ROS_DOMAIN_ID of --ros2 and of the ros2 driver (default: $ROS_DOMAIN_ID, else 0)"),
+    ] = None,
+    ros_connect: Annotated[
+        Optional[str],
+        typer.Option("--ros-connect", help="ros2 driver: the Zenoh router of the ROS 2 graph (default tcp/127.0.0.1:7447)"),
+    ] = None,
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="debug logging")] = False,
     parent_pid: Annotated[
         Optional[int], typer.Option("--parent-pid", help="stop when this process exits (embedded servers)")
@@ -178,6 +219,9 @@ def serve(
     try:
         hw = _hardware_options(driver or [], device=device, baud=baud, camera=camera, colors=colors)
         hw = _with_image_options(driver or [], hw, image_hz, image_size)
+        domain = ros_domain_of(ros_domain)
+        hw = _with_ros2_options(driver or [], hw, domain if ros_domain is not None or "ros2" in (driver or []) else None,
+                                ros_connect)
         host = open_host(robot or ["pioneer"], driver or [], name or [], world=world, seed=seed, driver_options=hw)
     except _USER_ERRORS as exc:
         raise _fail(exc) from None
@@ -194,6 +238,7 @@ def serve(
             cpu=cpu,
             cmd_timeout_s=cmd_timeout,
             hold_timeout_s=hold_timeout,
+            ros2_domain=domain if ros2 else None,
         )
     except _USER_ERRORS as exc:
         host.close()

@@ -189,6 +189,8 @@ class DeviceServer:
         self.requests[k.sim_req("reset_task")] = self._on_reset_task
         self.requests[k.sim_req("stats")] = self._on_stats
         self.requests[k.sim_req("map")] = self._on_map
+        # The ROS 2 bridge's counters, when a front-end runs one (``--ros2``), for server_stats.
+        self.ros2_counters: Callable[[], dict[str, int]] = dict
         self._after_request: StepOut | None = None  # what a request asks the front-end to publish
         self._grant = b""  # the attachment of the request being answered
 
@@ -441,7 +443,7 @@ class DeviceServer:
             **dataclasses.asdict(self.stats), refused_commands=dict(table.refused),
             refused_steps=table.refused_steps, watchdog_stops=self.watchdog.stops,
             cmd_timeout_s=self.watchdog.timeout_s, refused_requests=table.refused_requests,
-            refused_takes=table.refused_takes)
+            refused_takes=table.refused_takes, ros2=self.ros2_counters())
 
     def _on_control(self, addr: DeviceAddr, req: ControlReq) -> ControlState:
         table = self.control

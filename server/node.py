@@ -45,6 +45,7 @@ from ais.proto.sim import WorldInfo
 from ais.proto.transport import DEFAULT_LISTEN, open_session, session_config
 from ais.server.core import DEFAULT_HOLD_TIMEOUT_S, DeviceServer, NodeStats, StepOut
 from ais.server.host import DeviceHost
+from ais.server.ros2_bridge import Ros2Bridge
 from ais.server.watchdog import DEFAULT_TIMEOUT_S
 
 __all__ = ["INBOX_CAPACITY", "LOCKSTEP_SPIN_S", "Node", "NodeStats"]
@@ -54,7 +55,7 @@ log = logging.getLogger("ais.server")
 
 # Inbox routes (identity-compared in the hot loop) and wake-up reasons.
 _CMD, _STEP, _WAKE = "cmd", "step", "wake"
-_W_QUERY, _W_TICK, _W_STOP, _W_CLIENT = b"query", b"tick", b"stop", b"client"
+_W_QUERY, _W_TICK, _W_STOP, _W_CLIENT, _W_ROS2 = b"query", b"tick", b"stop", b"client", b"ros2"
 INBOX_CAPACITY = 4096  # samples; a full inbox blocks the senders (BLOCK), it never drops
 
 
@@ -97,6 +98,15 @@ class _Outlet:
         self.pub.undeclare()
 
 
+class _Closer:
+    """Something closed with the declarations (undeclared in reverse order at close)."""
+
+    __slots__ = ("undeclare",)
+
+    def __init__(self, close: Callable[[], None]) -> None:
+        self.undeclare = close
+
+
 class Node:
     """A device host served on Zenoh: data out, commands and requests in.
 
@@ -122,6 +132,7 @@ class Node:
         cpu: int | None = None,
         cmd_timeout_s: float = DEFAULT_TIMEOUT_S,
         hold_timeout_s: float = DEFAULT_HOLD_TIMEOUT_S,
+        ros2_domain: int | None = None,
     ) -> None:
         if (host is None) == (core is None):
             raise TypeError("Node: give a host or a core, not both")
@@ -153,6 +164,11 @@ class Node:
         self._clock_pub: _Outlet | None = None
         self._frame_pub: zenoh.Publisher | None = None
         self._client_events: queue.SimpleQueue[tuple[bool, str]] = queue.SimpleQueue()
+        # ``ros2_domain`` given: the robots are on the ROS 2 graph too (ais.server.ros2_bridge).
+        self.ros2: Ros2Bridge | None = None
+        if ros2_domain is not None:
+            self.ros2 = Ros2Bridge(self.core, domain=ros2_domain)
+            self.core.ros2_counters = self.ros2.stats
         self._closed = False
 
     # ---- what the core holds, for operators and tests ------------------------------------
@@ -300,6 +316,8 @@ class Node:
                     self._publish(core.tick())
                 elif why == _W_CLIENT:
                     core.client_event(*self._client_events.get_nowait())
+                elif why == _W_ROS2 and self.ros2 is not None:
+                    self.ros2.drain()
 
     def _serve_realtime(self) -> None:
         sched = self.core.schedule
@@ -340,6 +358,8 @@ class Node:
         if not out.refused:
             self._clock_pub.put(clock)  # type: ignore[union-attr]
         self._frame_pub.put(frame)  # type: ignore[union-attr]  # last: the whole step
+        if self.ros2 is not None and not out.refused:
+            self.ros2.publish(out)
         if out.advanced:  # a step, not a sample at open or reset
             self.core.stats.step_busy_s += time.perf_counter() - t0
 
@@ -409,6 +429,9 @@ class Node:
             self._wake(_W_CLIENT)
 
         keep(s.liveliness().declare_subscriber(k.client_tokens, _direct(on_client), history=True))
+        if self.ros2 is not None:
+            self.ros2.open(s, lambda: self._wake(_W_ROS2))
+            keep(_Closer(self.ros2.close))
         keep(s.liveliness().declare_token(k.server_token))  # last: the server is ready
 
     def _undeclare_and_close(self) -> None:
