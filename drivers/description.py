@@ -164,6 +164,43 @@ class CameraSpec(_Spec):
         return math.radians(self.fov_deg)
 
 
+class Ros2RangerTopics(_Spec):
+    """The ROS 2 topics of one range array, one ``sensor_msgs/Range`` topic per sensor, in the
+    order of that array's ``poses_m_deg``: a list, or a format with ``{i}`` (and ``{robot}``)."""
+
+    interface: Literal["sonar", "ir"]
+    index: int = Field(0, ge=0)
+    topics: list[str] | None = Field(None, min_length=1, description="one fully qualified topic per sensor")
+    topic_format: str | None = Field(None, description="e.g. /{robot}/sonar/range_{i}")
+
+    @model_validator(mode="after")
+    def _one_way(self) -> "Ros2RangerTopics":
+        if (self.topics is None) == (self.topic_format is None):
+            raise ValueError("give topics (a list) or topic_format (with {i}), not both or neither")
+        if self.topic_format is not None and "{i}" not in self.topic_format:
+            raise ValueError(f"topic_format {self.topic_format!r} needs {{i}}, the sensor's index")
+        return self
+
+    def names(self, robot: str, count: int) -> list[str]:
+        """The ``count`` topics of robot ``robot``."""
+        if self.topics is not None:
+            if len(self.topics) != count:
+                raise ValueError(f"ros2 {self.interface} {self.index}: {len(self.topics)} topics for {count} sensors")
+            return [t.replace("{robot}", robot) for t in self.topics]
+        return [self.topic_format.format(robot=robot, i=i) for i in range(count)]  # type: ignore[union-attr]
+
+
+class Ros2Spec(_Spec):
+    """A robot on the ROS 2 graph, as the ``ros2`` driver reaches it (``{robot}``: its name)."""
+
+    domain_id: int = Field(0, ge=0, le=232, description="ROS_DOMAIN_ID (aisd serve --ros-domain overrides it)")
+    odom_topic: str = Field("/{robot}/odom", description="nav_msgs/msg/Odometry in")
+    cmd_vel_topic: str = Field("/{robot}/cmd_vel", description="geometry_msgs/msg/Twist out")
+    period_s: float = Field(0.1, gt=0, description="[s] how often the host samples the newest data")
+    stale_s: float = Field(1.0, gt=0, description="[s] no odometry or ranges this long: the device is failed")
+    rangers: list[Ros2RangerTopics] = Field(default_factory=list)
+
+
 class RobotDescription(_Spec):
     """A platform: body, drive, sensor arrays and camera, and the drivers that can run it."""
 
@@ -174,6 +211,17 @@ class RobotDescription(_Spec):
     drive: DriveSpec
     rangers: list[RangerSpec] = Field(default_factory=list)
     camera: CameraSpec | None = None
+    ros2: Ros2Spec | None = None
+
+    @model_validator(mode="after")
+    def _ros2_rangers(self) -> "RobotDescription":
+        if self.ros2 is not None:
+            have = {(r.interface, r.index): r.count for r in self.rangers}
+            for t in self.ros2.rangers:
+                if (t.interface, t.index) not in have:
+                    raise ValueError(f"ros2 rangers: no [[rangers]] {t.interface} {t.index} to give the poses")
+                t.names(self.platform, have[(t.interface, t.index)])
+        return self
 
 
 class RobotFileError(ValueError):
