@@ -14,7 +14,8 @@ client of the server core, with its own id, label and grant in the ControlTable.
 Twist while nobody holds the base takes control for that publisher; while it holds, its
 Twists are commands with its grant, under the same watchdog and hold timeout as any client
 (the watchdog's stop ends its control; its next Twist takes it again if the base is free);
-a Twist while another client holds the base is refused, counted and logged. When the
+a Twist while another client holds the base is refused, counted and logged, and so is
+one in lockstep (only the client that steps the world drives it there). When the
 publisher's liveliness token goes, it is a client gone: the base stops and is free.
 
 Threading: Zenoh threads only queue what arrives and wake the node's owner thread, which
@@ -275,6 +276,15 @@ class Ros2Bridge:
         holder = table.holder_of(addr)
         if holder == c.cid:
             return True
+        if holder is None and self.core.lockstep:
+            # Only a holder steps a lockstep world and a Twist carries no step: a ROS holder
+            # would freeze it (its watchdog counts simulated time) until the hold timeout.
+            self.counters["refused_twists"] += 1
+            table.refused[str(addr)] += 1
+            self.core.badlog.warning(f"ros2: Twist of {c.label} for {addr} refused: a lockstep world is driven by"
+                                     " the client that steps it, not from ROS 2 (serve in real time to drive it"
+                                     " from cmd_vel)", kind="ros2-refused")
+            return False
         if holder is None:
             self.core.expire_silent_holders()
             got = table.take(addr, c.cid, c.secret)

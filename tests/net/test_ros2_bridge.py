@@ -50,6 +50,14 @@ def test_lockstep_topics_deserialise_with_the_worlds_values_and_simulated_stamps
                 assert peer.wait(lambda: any(abs(_t(m.header.stamp) - t_last) < 1e-9 for m, _, _ in peer.got["/pioneer/odom"]))
                 x, y, yaw = pos.x, pos.y, pos.yaw
                 ranges = sonar.ranges.copy()
+                # A Twist in lockstep is refused (the client that steps drives), held or not.
+                peer.publish("/pioneer/cmd_vel", TWIST, twist(-0.5, 1.0))
+                for _ in range(100):
+                    if client.server_stats().ros2["refused_twists"] >= 1:
+                        break
+                    time.sleep(0.05)
+                assert client.server_stats().ros2["refused_twists"] == 1
+                assert client.world_info().control[str(BASE)] == client.client_id
             odom = next(m for m, _, _ in peer.got["/pioneer/odom"] if abs(_t(m.header.stamp) - t_last) < 1e-9)
             assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
             assert odom.pose.pose.position.x == pytest.approx(x) and odom.pose.pose.position.y == pytest.approx(y)
