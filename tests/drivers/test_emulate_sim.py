@@ -147,7 +147,7 @@ def test_aisd_emulate_epuck_prints_its_pty_and_stops_on_sigterm() -> None:
 def test_aisd_emulate_refuses_a_robot_without_a_hardware_driver(tmp_path) -> None:
     text = builtin_robots()["pioneer"].read_text()
     f = tmp_path / "simonly.toml"
-    f.write_text(text.replace('drivers = ["sim", "p2os"]', 'drivers = ["sim"]'))
+    f.write_text(text.replace('drivers = ["sim", "p2os", "ros2"]', 'drivers = ["sim"]'))
     done = subprocess.run([sys.executable, "-m", "ais.server", "emulate", str(f), "--world", "W3"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "lists no hardware driver to emulate" in done.stderr
