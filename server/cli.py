@@ -197,7 +197,8 @@ def serve(
     ] = False,
     ros_domain: Annotated[
         Optional[int],
-        typer.Option("--ros-domain", help="ROS_DOMAIN_ID of --ros2 and of the ros2 driver (default: $ROS_DOMAIN_ID, else 0)"),
+        typer.Option("--ros-domain", help="ROS_DOMAIN_ID of --ros2 and of the ros2 driver (default: $ROS_DOMAIN_ID, else 0, or the"
+                     " robot file's domain_id for the ros2 driver)"),
     ] = None,
     ros_connect: Annotated[
         Optional[str],
@@ -220,8 +221,9 @@ def serve(
         hw = _hardware_options(driver or [], device=device, baud=baud, camera=camera, colors=colors)
         hw = _with_image_options(driver or [], hw, image_hz, image_size)
         domain = ros_domain_of(ros_domain)
-        hw = _with_ros2_options(driver or [], hw, domain if ros_domain is not None or "ros2" in (driver or []) else None,
-                                ros_connect)
+        # The ros2 driver keeps its robot file's domain_id unless the option or $ROS_DOMAIN_ID says otherwise.
+        explicit = ros_domain is not None or bool(os.environ.get("ROS_DOMAIN_ID", "").strip())
+        hw = _with_ros2_options(driver or [], hw, domain if explicit else None, ros_connect)
         host = open_host(robot or ["pioneer"], driver or [], name or [], world=world, seed=seed, driver_options=hw)
     except _USER_ERRORS as exc:
         raise _fail(exc) from None
