@@ -3,6 +3,7 @@ and bad input stopped with a message and nothing written. Real simulated robots 
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
@@ -120,3 +121,33 @@ def test_calibration_seeds_are_not_an_experiments() -> None:
     theirs = {world_seed(settings.model_copy(update={"seed": s}), w, k) for s in range(3) for w in ("W1",)
               for k in range(30)}
     assert not ours & theirs
+
+
+def test_grouping_by_position_puts_the_pioneers_rear_flank_sonars_in_rear() -> None:
+    from ais.client.calibrate.grouping import group_by_position
+    from ais.drivers.description import resolve_robot
+    from ais.proto.common import Pose2d
+
+    def poses(robot: str) -> list[Pose2d]:
+        return [Pose2d(x=x, y=y, yaw=math.radians(d)) for x, y, d in resolve_robot(robot).rangers[0].poses_m_deg]
+
+    ep = resolve_profile("epuck").distance
+    groups = group_by_position(poses("epuck"), {"right": ep.right, "rear": ep.rear, "left": ep.left}, poses("pioneer"))
+    assert groups == {"right": [4, 5, 6, 7], "rear": [8, 9, 10, 11, 12, 13, 14, 15], "left": [0, 1, 2, 3]}
+    # The e-puck grouped by its own positions is its own grouping.
+    assert group_by_position(poses("epuck"), {"right": ep.right, "rear": ep.rear, "left": ep.left},
+                             poses("epuck")) == {"right": [0, 1, 2], "rear": [3, 4], "left": [5, 6, 7]}
+    with pytest.raises(ValueError, match="leaves rear without a sensor"):
+        group_by_position(poses("epuck"), {"right": ep.right, "rear": ep.rear, "left": ep.left}, poses("pioneer")[:8])
+
+
+def test_the_position_grouping_is_written_with_its_provenance(tmp_path: Path) -> None:
+    out = tmp_path / "pos.toml"
+    r = _aisc("calibrate-transfer", "--grouping", "position", "--no-thresholds", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    prof = load_profile(out)
+    assert (prof.distance.right, prof.distance.left) == ([4, 5, 6, 7], [0, 1, 2, 3])
+    assert "by position" in prof.provenance["distance.rear"] and "[10, 11, 12, 13]" in prof.provenance["distance.rear"]
+    assert (prof.distance.obstacle_threshold, prof.distance.collision_threshold) == (0.15, 0.04)  # kept
+    bad = _aisc("calibrate-transfer", "--grouping", "bearing", "--no-thresholds", "--out", str(out))
+    assert bad.returncode == 2 and "grouping 'bearing': choose from paper, position" in bad.stderr
