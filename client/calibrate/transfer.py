@@ -77,9 +77,7 @@ def _turns(client, robot: str, profile: RobotProfile, plan: TransferPlan):
     from ais.client import Position2dProxy
     from ais.client.trial.bind import pick_robot
 
-    info = client.world_info()
-    # A robot given as a .toml file is served under the file's own robot name.
-    robot = info.robots[0].name if robot.endswith(".toml") and len(info.robots) == 1 else pick_robot(info, robot).name
+    robot = pick_robot(client.world_info(), robot).name
     Position2dProxy(client, robot=robot).take_control()
 
     def run(zeta: float, wheels):
@@ -93,8 +91,7 @@ def _ranger_poses(client, robot: str, profile: RobotProfile):
     from ais.client import IrProxy, SonarProxy
     from ais.client.trial.bind import pick_robot
 
-    info = client.world_info()
-    name = info.robots[0].name if robot.endswith(".toml") and len(info.robots) == 1 else pick_robot(info, robot).name
+    name = pick_robot(client.world_info(), robot).name
     proxy = (SonarProxy if profile.distance.interface == "sonar" else IrProxy)(client, robot=name,
                                                                                index=profile.distance.index)
     return proxy.request_geom().poses

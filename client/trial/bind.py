@@ -34,13 +34,20 @@ class Bound:
 
 
 def pick_robot(info: WorldInfo, robot: str) -> RobotInfo:
-    """The server's robot by name, or the only robot of that platform."""
+    """The server's robot by name, or the only robot of that platform.
+
+    ``robot`` may also name the robot description the server was started with (a ``.toml``
+    file, or a built-in variant named after its platform, ``pioneer-real``): a server with one
+    robot of that platform serves it under the platform's name.
+    """
     by_name = [r for r in info.robots if r.name == robot]
     if by_name:
         return by_name[0]
     by_platform = [r for r in info.robots if r.platform == robot]
     if len(by_platform) == 1:
         return by_platform[0]
+    if len(info.robots) == 1 and (robot.endswith(".toml") or robot.startswith(f"{info.robots[0].platform}-")):
+        return info.robots[0]
     names = ", ".join(f"{r.name} ({r.platform}, {r.driver})" for r in info.robots) or "none"
     where = f"world {info.world}" if info.world is not None else "the server"
     raise ValueError(f"robot {robot!r}: {where} has robots {names}")
