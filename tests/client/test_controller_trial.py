@@ -17,6 +17,10 @@ from ais.client.embedded import EmbeddedServer
 from ais.client.player import PlayerClient
 from ais.client.proxies import Position2dProxy
 
+# What a trial achieves depends on the genes: tests that need a trial to complete use this copy
+# (the genes shipped on 2026-12-20), never client/data/default_genes.txt.
+COMPLETING_GENES = Path(__file__).resolve().parents[1] / "data" / "genes_completing.txt"
+
 
 def _check(r: TrialResult, world: str, platform: str) -> None:
     assert r.world == world and r.platform == platform
@@ -39,16 +43,19 @@ def test_same_seed_same_trial_twice() -> None:
 
 
 def test_completes_the_block_search_on_the_pioneer() -> None:
-    # W3 is a search task that some seeds fail (docs/fidelity.md); seed 3 is one the shipped
-    # genes complete, so a broken search, camera or finish check fails this test.
-    r = run_embedded_trial("W3", "pioneer", TrialSpec(robot="pioneer", controller="idiotypic", seed=3))
+    # W3 is a search task that some seeds fail (docs/fidelity.md); seed 3 is one these genes
+    # (the test's own copy, so newly shipped genes cannot break it) complete, so a broken
+    # search, camera or finish check fails this test.
+    r = run_embedded_trial("W3", "pioneer", TrialSpec(robot="pioneer", controller="idiotypic", seed=3,
+                                                        genes=COMPLETING_GENES))
     _check(r, "W3", "pioneer")
     assert r.completed and r.time_s < 900 and r.profile == "pioneer-sim"
 
 
 @pytest.mark.parametrize("world, platform, profile", [("E", "epuck", "epuck"), ("W1", "pioneer", "pioneer-sim")])
 def test_same_main_module_completes_e_and_w1(world: str, platform: str, profile: str) -> None:
-    r = run_embedded_trial(world, platform, TrialSpec(robot=platform, controller="idiotypic", seed=1))
+    r = run_embedded_trial(world, platform, TrialSpec(robot=platform, controller="idiotypic", seed=1,
+                                                      genes=COMPLETING_GENES))
     assert r.profile == profile
     assert r.completed and r.time_s < 900
 
