@@ -27,11 +27,49 @@ def _p(v) -> str:
     return "-" if v is None else "<.001" if v < 0.001 else f"{v:.3f}"
 
 
+def _figures(db: Path) -> dict[str, dict]:
+    with Store(db, create=False) as store:
+        trials = store.trials(store.resolve(None))
+    t3 = {(r["world"], r["controller"]): r for r in table3(trials)}
+    out = {}
+    for r in table4(trials):
+        w = r["world"]
+        i, rl = t3[(w, "idiotypic")], t3[(w, "rl")]
+        out[w] = {"ci": _f(i["collisions_median"], 1).replace(".0", ""), "cr": _f(rl["collisions_median"], 1).replace(".0", ""),
+                  "fi": _f(i["fail_percent"], 0), "fr": _f(rl["fail_percent"], 0),
+                  "pt": _p(r["p_time"]), "at": _f(r["a_time"], 2), "ac": _f(r["a_collisions"], 2)}
+    return out
+
+
+def compact(dbs: list[Path]) -> None:
+    """Runs grouped by name without the seed; each cell lists the seeds' values."""
+    groups: dict[str, list[Path]] = {}
+    for db in dbs:
+        groups.setdefault(db.stem.rsplit("_", 1)[0], []).append(db)
+    figs = {g: [_figures(db) for db in v] for g, v in groups.items()}
+    print("| World | runs | coll. med idio | coll. med RL | F % idio | F % RL | p time | A time | A coll. |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    worlds = sorted({w for fs in figs.values() for f in fs for w in f})
+    for w in worlds:
+        for g, fs in figs.items():
+            cells = [" / ".join(f[w][k] for f in fs) for k in ("ci", "cr", "fi", "fr", "pt", "at", "ac")]
+            print(f"| {w} | {g} | " + " | ".join(cells) + " |")
+        pi, pr, p4 = paper.TABLE3.get((w, "idiotypic")), paper.TABLE3.get((w, "rl")), paper.TABLE4.get(w)
+        if pi and pr and p4:
+            print(f"| {w} | paper | {_f(pi.collisions_median)} | {_f(pr.collisions_median)} | {_f(pi.fail_percent, 0)}"
+                  f" | {_f(pr.fail_percent, 0)} | {_p(p4.p_time)} | {_f(p4.a_time, 2)} | {_f(p4.a_collisions, 2)} |")
+
+
 def main() -> None:
     """Print the side-by-side table in Markdown."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("dbs", nargs="+", type=Path)
+    ap.add_argument("--compact", action="store_true",
+                    help="one row per world and group of runs (DB names without their last '_<seed>'), seeds joined by '/'")
     a = ap.parse_args()
+    if a.compact:
+        compact(a.dbs)
+        return
     print("| World | run | coll. med idio / RL | contacts med idio / RL | F % idio / RL | p time | A time"
           " | p coll. | A coll. | mean e |")
     print("|---|---|---|---|---|---|---|---|---|---|")
