@@ -5,7 +5,7 @@
 Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 (the world file when
 ais.drivers.sim.world_file is installed, else a synthetic room maze) at a 0.1 s control period,
 driving a simple sonar wander. Case 2: the e-puck (8 IR, 52 x 39 camera) in the e-puck maze
-E, IR wander. For each: engine.step() + engine.sample_bodies() together (the data as aisd packs
+E, IR wander. For each: engine.step() + engine.sample() together (the data as aisd packs
 it; the wander reads the validated models outside the timing), and a breakdown over the
 same trajectory (physics = engine.step(), rangers, camera render, blobfinder, odometry
 message). Reported over the whole run and from the median step (robust to other load on the
@@ -21,7 +21,9 @@ import time
 
 import numpy as np
 
+from ais.drivers.base import messages
 from ais.drivers.description import resolve_robot
+from ais.proto.bodies import body_maker
 from ais.proto.codec import pack
 from ais.proto.common import Interface
 from ais.proto.position2d import Position2dCmd, Position2dData
@@ -84,6 +86,9 @@ def load_layout(name: str, fallback) -> tuple[Layout, str]:
     return lay, f"worlds/{name}.toml ({len(lay.segments)} segments)"
 
 
+position2d_body = body_maker(Position2dData)
+
+
 def wander(data, robot: str) -> Position2dCmd:
     """Turn away from the nearer side when something is close ahead, back off when very close."""
     for addr, msg in data.items():
@@ -120,16 +125,16 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
     eng = Engine(layout, [RobotSlot("r", desc)], seed=7, physics_dt_s=physics_dt)
     for _ in range(20):  # warm up (numba cache load)
         eng.step()
-        eng.command("r", wander(eng.sample(), "r"))
+        eng.command("r", wander(messages(eng.sample()), "r"))
     per_step = np.zeros(steps)
     cmds = []
     pc = time.perf_counter
     for k in range(steps):
         t0 = pc()
         eng.step()
-        eng.sample_bodies()  # what aisd packs onto the wire
+        data = eng.sample()  # what aisd packs onto the wire
         per_step[k] = pc() - t0
-        cmd = wander(eng.sample(), "r")  # the controller's models, validated from those bodies
+        cmd = wander(messages(data), "r")  # the controller's models, validated from those bodies
         cmds.append(cmd)
         eng.command("r", cmd)
     out["step+sample"] = float(per_step.sum())
@@ -142,7 +147,7 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
     eng = Engine(layout, [RobotSlot("r", desc)], seed=7, physics_dt_s=physics_dt)
     for _ in range(20):
         eng.step()
-        eng.command("r", wander(eng.sample(), "r"))
+        eng.command("r", wander(messages(eng.sample()), "r"))
     r = eng.robots["r"]
     names = ["physics", "rangers", "camera render", "blobfinder", "odometry msg"]
     times = np.zeros((steps, len(names)))
@@ -153,15 +158,15 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
         stamp = {"time_s": eng.time_s, "seq": eng.seq}
         pose = np.array(r.body.true_pose())
         t2 = pc()
-        r.rangers.sample_bodies(pose, eng.scene, r._sense_rng, r.owner, stamp)
+        r.rangers.sample(pose, eng.scene, r._sense_rng, r.owner, stamp)
         t3 = pc()
         img = r.camera.render(pose, eng.scene, r.owner)
         t4 = pc()
         r.camera.finder.find_bodies(img, r.camera.depth)
         t5 = pc()
         b = r.body
-        pack(Position2dData, {"stamp": stamp, "px": b.odom_x, "py": b.odom_y, "pa": b.odom_a, "vx": b.enc_v,
-                              "vy": 0.0, "va": b.enc_w, "stall": b.stall})
+        pack(Position2dData, position2d_body(stamp=stamp, px=b.odom_x, py=b.odom_y, pa=b.odom_a, vx=b.enc_v,
+                                             va=b.enc_w, stall=b.stall))
         t6 = pc()
         times[k] = (t1 - t0, t3 - t2, t4 - t3, t5 - t4, t6 - t5)
         eng.command("r", cmds[k])

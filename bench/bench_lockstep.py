@@ -2,7 +2,7 @@
 
     python bench/bench_lockstep.py [--rounds 5] [--steps 400] [--trial-s 900] [--world W2]
 
-(a) Engine.command() + step() + sample_bodies() + task_bodies() in-process (the node's engine
+(a) Engine.command() + step() + sample() + task_bodies() in-process (the node's engine
     work per step): simulated s per wall s.
 (b) aisd in its own process, lockstep over tcp loopback; the client does read() + set_speed
     per step with position2d, sonar and blobfinder proxies. Each round is one whole trial of
@@ -102,7 +102,7 @@ class EngineLoop:
             t0 = time.perf_counter()
             eng.command("pioneer", Position2dCmd(vx=vx, va=va))
             eng.step()
-            eng.sample_bodies()
+            eng.sample()
             eng.task_bodies()
             per.append(time.perf_counter() - t0)
         return per

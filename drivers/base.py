@@ -6,6 +6,11 @@ for the robots that use it, giving one :class:`HostedDriver`: a set of devices w
 commands, requests and data. The host routes each device's command and request to the driver
 that owns the device, samples every driver after each step, and publishes.
 
+Data goes out one way: :meth:`HostedDriver.sample` gives each device's message type and
+dumped body (:data:`Data`), built by the message's body maker (``ais.proto.bodies``) or
+dumped from a model (:func:`as_data`), and stamped with the one stamp the host makes per step;
+the host packs the bodies as they are. Whoever wants models validates them (:func:`messages`).
+
 A driver that owns a world (the simulator) is a :class:`WorldDriver`: the host steps it (one
 control period per lockstep request, or on its real-time schedule), resets it with a seed,
 and publishes its task state. A hardware driver owns its port and its clock and is never
@@ -25,7 +30,7 @@ from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, Protocol
 
 from ais.proto.codec import Body, dump, from_body
-from ais.proto.common import Ack, DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.common import Ack, DeviceAddr, Interface, Pose2d
 from ais.proto.position2d import GeomReq, MotorPowerReq, MotorState, ResetOdomReq, SetOdomReq
 from ais.proto.ranger import RangerGeomReq
 from ais.proto.sim import RobotInfo, TaskInfo, WorldMap
@@ -35,6 +40,20 @@ if TYPE_CHECKING:
 
     from ais.drivers.description import RobotDescription
     from ais.drivers.robot_backend import RobotBackend
+
+
+Data = tuple[type["BaseModel"], Body]
+"""One device's sample: its message type and its dumped body (what ``codec.pack`` packs)."""
+
+
+def as_data(msg: "BaseModel") -> Data:
+    """A model as a sample (for a driver that builds models rather than bodies)."""
+    return type(msg), dump(msg)
+
+
+def messages(samples: Mapping[DeviceAddr, Data]) -> dict[DeviceAddr, "BaseModel"]:
+    """Samples validated into their models (what a client sees; tests, tools)."""
+    return {addr: from_body(cls, body) for addr, (cls, body) in samples.items()}
 
 
 @dataclass(frozen=True)
@@ -65,7 +84,7 @@ class HostedDriver(ABC):
     Methods are called from the host's one serving thread only, so a driver needs no locks
     against the host (a hardware driver's own I/O thread is its own business).
 
-    Link faults never leave a driver: ``sample``, ``sample_bodies`` and ``step`` do not raise
+    Link faults never leave a driver: ``sample`` and ``step`` do not raise
     because a robot's link stalled or dropped. The devices behind it are *failed* instead:
     :meth:`faults` names them with a reason, ``command`` and the requests that need the link
     raise :class:`DeviceFailed` with that reason, their data is left out of ``sample`` (no
@@ -103,17 +122,9 @@ class HostedDriver(ABC):
         """Request name (the last key segment under ``req/``) -> what ``addr`` answers."""
 
     @abstractmethod
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, "BaseModel"]:
-        """The newest data of every device, stamped with ``stamp``."""
-
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type["BaseModel"], Body]]:
-        """:meth:`sample` as dumped bodies with their message types: what the host packs.
-
-        This default dumps :meth:`sample`'s models. A driver may build the bodies directly
-        (the simulator does, saving a model round trip per device and step); then its
-        ``sample()`` should validate these same bodies, so the two cannot differ.
-        """
-        return {addr: (type(msg), dump(msg)) for addr, msg in self.sample(stamp).items()}
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
+        """The newest data of every device, each body stamped with ``stamp`` (the host's one
+        dumped Stamp of this step, put in as it is)."""
 
     def faults(self) -> dict[DeviceAddr, str]:
         """The devices failed now, each with a one-line reason naming the robot, the port and
@@ -181,11 +192,6 @@ class WorldDriver(HostedDriver):
         """Start the task over where the robots stand (not complete, no contacts, no path),
         leaving the world as it is. A world that cannot says so (ValueError)."""
         raise ValueError(f"world {self.world_name!r} cannot start its task over without a reset")
-
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, "BaseModel"]:
-        """:meth:`sample_bodies` validated (a world driver builds bodies first)."""
-        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
-
 
 class Driver(ABC):
     """An installed driver (entry point): opens a :class:`HostedDriver` for its robots."""

@@ -17,7 +17,10 @@ from numba import njit
 
 from ais.drivers.description import ColorClass
 from ais.proto.blobfinder import Blob
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body, from_body
+
+_BLOB = body_maker(Blob)
 
 _GROUP = 8  # classes per uint8 bit image
 
@@ -143,10 +146,8 @@ class BlobFinder:
             x = min(max(int(ce[i][0] + c0 + 0.5), 0), w - 1)
             y = min(max(int(ce[i][1] + r0 + 0.5), 0), h - 1)
             rng = float(depth[x]) if depth is not None else 0.0
-            # Blob's fields in declaration order (tests hold this equal to a dumped Blob).
-            blobs.append({"id": cls_id, "color": color, "area": area, "x": x, "y": y, "left": left,
-                          "right": left + bw - 1, "top": top, "bottom": top + bh - 1,
-                          "range": rng if rng > 0.0 else 0.0})
+            blobs.append(_BLOB(id=cls_id, color=color, area=area, x=x, y=y, left=left, right=left + bw - 1,
+                               top=top, bottom=top + bh - 1, range=rng if rng > 0.0 else 0.0))
 
 
 _CACHE: dict[tuple[tuple[ColorClass, ...], int], BlobFinder] = {}

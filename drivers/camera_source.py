@@ -39,8 +39,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import ColorClass
+from ais.proto.blobfinder import BlobfinderData
+from ais.proto.bodies import body_maker
+from ais.proto.camera import CameraData
 from ais.proto.codec import Body
 from ais.proto.tomlfile import load_model
+
+_BLOBFINDER, _CAMERA = body_maker(BlobfinderData), body_maker(CameraData)
 
 log = logging.getLogger("ais.drivers.camera")
 
@@ -205,7 +210,7 @@ class CameraBlobs:
     def blobfinder_body(self, stamp: Body) -> Body:
         """A BlobfinderData body of the newest frame (range 0: a camera alone knows no distance)."""
         _, blobs = self.latest()
-        return {"stamp": stamp, "width": self.width, "height": self.height, "blobs": blobs}
+        return _BLOBFINDER(stamp=stamp, width=self.width, height=self.height, blobs=blobs)
 
     def camera_body(self, stamp: Body, size_px: tuple[int, int] | None = None) -> Body | None:
         """A CameraData body of the newest frame (resized to ``size_px`` if given), or None
@@ -216,9 +221,8 @@ class CameraBlobs:
         if size_px is not None and (img.shape[1], img.shape[0]) != tuple(size_px):
             img = cv2.resize(img, size_px, interpolation=cv2.INTER_AREA)
         h, w = img.shape[:2]
-        # CameraData's fields in declaration order; a camera alone does not know its field of view.
-        return {"stamp": stamp, "width": w, "height": h, "format": "rgb8", "fov": 0.0,
-                "image": np.ascontiguousarray(img).tobytes()}
+        # A camera alone does not know its field of view: fov keeps its default, 0 (unknown).
+        return _CAMERA(stamp=stamp, width=w, height=h, format="rgb8", image=np.ascontiguousarray(img).tobytes())
 
     def close(self) -> None:
         """Stop the reader and release the source."""

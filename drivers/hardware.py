@@ -1,5 +1,5 @@
 """What every hardware driver shares: its entry point (one robot per serial link, no world),
-checking its command-line options, opening its camera, validating its data, closing; and the
+checking its command-line options, opening its camera, closing; and the
 camera device (``image_hz``, ``image_width_px``, ``image_height_px`` options), which serves the
 frames of the driver's ``--camera`` source at that rate beside whatever devices the driver has."""
 
@@ -10,14 +10,12 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
-from pydantic import BaseModel
-
-from ais.drivers.base import Driver, HostedDriver, Request, RobotSpec
+from ais.drivers.base import Data, Driver, HostedDriver, Request, RobotSpec
 from ais.drivers.camera_source import CameraBlobs, load_colors
 from ais.drivers.description import RobotDescription
 from ais.proto.camera import CameraData
-from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.codec import Body
+from ais.proto.common import DeviceAddr, Interface
 from ais.proto.sim import RobotInfo
 
 IMAGE_OPTIONS = ("image_hz", "image_width_px", "image_height_px")
@@ -25,14 +23,10 @@ IMAGE_OPTIONS = ("image_hz", "image_width_px", "image_height_px")
 
 class HardwareRobot(HostedDriver):
     """One real robot behind a serial ``link`` and an optional ``camera``: the parts every such
-    driver does alike (it builds bodies first; closing releases the link, then the camera)."""
+    driver does alike (closing releases the link, then the camera)."""
 
     link: Any
     camera: CameraBlobs | None = None
-
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, BaseModel]:
-        """:meth:`sample_bodies`, validated."""
-        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
 
     def close(self) -> None:
         """Release the link (which stops the robot), then the camera."""
@@ -157,17 +151,13 @@ class WithCamera(HostedDriver):
         """The camera answers none; the rest is the robot's."""
         return {} if addr == self.camera_addr else self._robot.requests(addr)
 
-    def sample(self, stamp: Stamp):
-        """:meth:`sample_bodies`, validated."""
-        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
-
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type, Body]]:
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The robot's data, and a new frame on the camera device when one is due."""
-        out = self._robot.sample_bodies(stamp)
+        out = self._robot.sample(stamp)
         now = time.monotonic()
         frames = self._cam.frames
         if now >= self._due and frames != self._sent_frame:
-            body = self._cam.camera_body({"time_s": stamp.time_s, "seq": stamp.seq}, self._size)
+            body = self._cam.camera_body(stamp, self._size)
             if body is not None:
                 out[self.camera_addr] = (CameraData, body)
                 self._sent_frame = frames

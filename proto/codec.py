@@ -70,6 +70,11 @@ def encode(msg: BaseModel) -> bytes:
     return msgpack.packb({"v": SCHEMA_VERSION, "t": name, "b": dump(msg)})
 
 
+def is_binary(cls: type[BaseModel]) -> bool:
+    """Whether ``cls`` was registered ``binary`` (its bodies are dumped as Python, not JSON)."""
+    return cls in _BINARY
+
+
 def dump(msg: BaseModel) -> Body:
     """The body ``encode`` packs for ``msg`` (JSON-compatible, or Python for binary messages)."""
     return msg.__pydantic_serializer__.to_python(msg, mode="python" if type(msg) in _BINARY else "json")

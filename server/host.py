@@ -15,7 +15,8 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import HostedDriver, Request, WorldDriver
+from ais.drivers.base import Data, HostedDriver, Request, WorldDriver
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body
 from ais.proto.common import DeviceAddr, Interface, Stamp
 from ais.proto.position2d import Position2dCmd
@@ -24,6 +25,7 @@ from ais.proto.sim import RobotInfo, TaskState, TimeMode, WorldInfo, WorldMap
 log = logging.getLogger("ais.server")
 
 STOP = Position2dCmd(vx=0.0, va=0.0)  # what the host sends a base to stop it
+_STAMP = body_maker(Stamp)
 
 
 class DeviceHost:
@@ -136,15 +138,14 @@ class DeviceHost:
             raise ValueError("this server hosts no world (its drivers drive real robots): no task to reset")
         self.world.reset_task()
 
-    def sample_bodies(self) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
-        """Every device's data now, stamped with the host's clock."""
-        # Once a step; validating two numbers costs less than pydantic's model_construct.
-        stamp = Stamp(time_s=self.time_s, seq=self.seq)
+    def sample(self) -> dict[DeviceAddr, Data]:
+        """Every device's data now, stamped once with the host's clock."""
+        stamp = _STAMP(time_s=self.time_s, seq=self.seq)  # one dict, shared by every body of the step
         if self._one is not None:
-            return self._one.sample_bodies(stamp)
-        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+            return self._one.sample(stamp)
+        out: dict[DeviceAddr, Data] = {}
         for drv in self.drivers:
-            out.update(drv.sample_bodies(stamp))
+            out.update(drv.sample(stamp))
         return out
 
     def task_bodies(self) -> dict[str, Body]:

@@ -37,7 +37,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import DeviceFailed, Request, RobotSpec, standard_requests
+from ais.drivers.base import Data, DeviceFailed, Request, RobotSpec, standard_requests
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.camera_source import CameraBlobs, load_colors
 from ais.drivers.description import ColorClass
@@ -47,8 +47,9 @@ from ais.drivers.epuck.link import EpuckError, EpuckLink, EpuckLinkLost, EpuckRe
 from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
 from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options, open_camera
 from ais.proto.blobfinder import BlobfinderData
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.common import DeviceAddr, Interface, Pose2d
 from ais.proto.ir import IrData
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
 from ais.proto.sim import RobotInfo
@@ -56,6 +57,7 @@ from ais.proto.sim import RobotInfo
 log = logging.getLogger("ais.drivers.epuck")
 DRIVER_NAME = "epuck"
 POLL_PERIOD_S = 0.1
+_POSITION2D, _IR, _BLOBFINDER = body_maker(Position2dData), body_maker(IrData), body_maker(BlobfinderData)
 _OPTIONS = {"device": str, "baud": int, "binary": bool, "camera": str, "colors": str, "image_every": int}
 
 
@@ -315,28 +317,26 @@ class EpuckRobot(HardwareRobot):
             raise ValueError(f"device {addr} has no geometry request")
         return self._geoms[addr]
 
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The newest poll's odometry and IR, and the newest image's blobs."""
-        s = {"time_s": stamp.time_s, "seq": stamp.seq}
         with self._lock:
             r, blobs = self._reading, list(self._blobs)
         if r is None or self._fault_now() is not None:
-            out0: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+            out0: dict[DeviceAddr, Data] = {}
             if self.blob_addr is not None and self.camera is not None:  # its own source
-                out0[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(s))
+                out0[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(stamp))
             return out0
         x, y, a = r.pose
-        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {
-            self.pos_addr: (Position2dData, {"stamp": s, "px": x, "py": y, "pa": a, "vx": r.vx, "vy": 0.0,
-                                             "va": r.va, "stall": False}),
-            self.ir_addr: (IrData, {"stamp": s, "ranges": r.ranges_m.tolist(), "raw": r.raw.tolist()}),
+        out: dict[DeviceAddr, Data] = {
+            self.pos_addr: (Position2dData, _POSITION2D(stamp=stamp, px=x, py=y, pa=a, vx=r.vx, va=r.va, stall=False)),
+            self.ir_addr: (IrData, _IR(stamp=stamp, ranges=r.ranges_m.tolist(), raw=r.raw.tolist())),
         }
         if self.blob_addr is not None:
             if self.camera is not None:
-                out[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(s))
+                out[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(stamp))
             else:
                 w, h = self._img_size
-                out[self.blob_addr] = (BlobfinderData, {"stamp": s, "width": w, "height": h, "blobs": blobs})
+                out[self.blob_addr] = (BlobfinderData, _BLOBFINDER(stamp=stamp, width=w, height=h, blobs=blobs))
         return out
 
     def close(self) -> None:

@@ -28,15 +28,16 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import DeviceFailed, Request, RobotSpec, standard_requests
+from ais.drivers.base import Data, DeviceFailed, Request, RobotSpec, standard_requests
 from ais.drivers.camera_source import CameraBlobs
 from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options, open_camera
 from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
 from ais.drivers.p2os.emulator import P2OSEmulator
 from ais.drivers.p2os.link import P2OSError, P2OSLink
 from ais.proto.blobfinder import BlobfinderData
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.common import DeviceAddr, Interface, Pose2d
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
 from ais.proto.sim import RobotInfo
 from ais.proto.sonar import SonarData
@@ -44,6 +45,7 @@ from ais.proto.sonar import SonarData
 log = logging.getLogger("ais.drivers.p2os")
 DRIVER_NAME = "p2os"
 SIP_PERIOD_S = 0.1  # ARCOS sends a SIP every 100 ms
+_POSITION2D, _SONAR = body_maker(Position2dData), body_maker(SonarData)
 
 
 class P2OSRobot(HardwareRobot):
@@ -163,18 +165,17 @@ class P2OSRobot(HardwareRobot):
             raise ValueError(f"device {addr} has no geometry request")
         return self._geoms[addr]
 
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The newest SIP's odometry and sonar (left out while the link is down), and the
         newest frame's blobs."""
-        s = {"time_s": stamp.time_s, "seq": stamp.seq}
-        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+        out: dict[DeviceAddr, Data] = {}
         if self.link.fault is None:
             st = self.link.state
-            out[self.pos_addr] = (Position2dData, {"stamp": s, "px": st.x, "py": st.y, "pa": st.yaw, "vx": st.vx,
-                                                   "vy": 0.0, "va": st.va, "stall": st.stall})
-            out[self.sonar_addr] = (SonarData, {"stamp": s, "ranges": st.sonar_m.tolist()})
+            out[self.pos_addr] = (Position2dData, _POSITION2D(stamp=stamp, px=st.x, py=st.y, pa=st.yaw, vx=st.vx,
+                                                              va=st.va, stall=st.stall))
+            out[self.sonar_addr] = (SonarData, _SONAR(stamp=stamp, ranges=st.sonar_m.tolist()))
         if self.camera is not None and self.blob_addr is not None:
-            out[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(s))
+            out[self.blob_addr] = (BlobfinderData, self.camera.blobfinder_body(stamp))
         return out
 
 

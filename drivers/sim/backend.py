@@ -19,7 +19,7 @@ from ais.drivers.description import RobotDescription
 from ais.drivers.robot_backend import BackendReading, RobotBackend
 from ais.drivers.sim.world import SimWorld
 from ais.drivers.sim.world_file import load_world
-from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.common import DeviceAddr, Interface
 from ais.proto.position2d import Position2dCmd
 
 log = logging.getLogger("ais.drivers.sim")
@@ -56,7 +56,7 @@ class SimBackend(RobotBackend):
 
     def read(self) -> BackendReading:
         """This step's odometry, stall and range arrays."""
-        bodies = self.world.sample_bodies(Stamp(time_s=self.world.time_s, seq=self.world.seq))
+        bodies = self.world.engine.sample()  # stamped with the world's clock, once per step
         pos = bodies[self._pos][1]
         ranges: dict[str, np.ndarray] = {}
         raw = None

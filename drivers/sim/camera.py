@@ -15,13 +15,17 @@ import math
 
 import numpy as np
 
+from ais.drivers.base import Data
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import CameraSpec
-from ais.proto.camera import CameraData  # noqa: F401  (registers the message)
 from ais.drivers.sim import raycast as rc
+from ais.proto.bodies import body_maker
 from ais.proto.blobfinder import BlobfinderData
-from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.camera import CameraData
+from ais.proto.codec import Body
+from ais.proto.common import DeviceAddr, Interface
+
+_BLOBFINDER, _CAMERA = body_maker(BlobfinderData), body_maker(CameraData)
 
 
 class SimCamera:
@@ -71,15 +75,12 @@ class SimCamera:
         self.depth = depth
         return img
 
-    def sample(self, pose: np.ndarray, scene, owner: int, stamp: Stamp) -> BlobfinderData:
-        """Render and run the blobfinder on the image."""
-        return from_body(BlobfinderData, self.sample_body(pose, scene, owner, {"time_s": stamp.time_s, "seq": stamp.seq}))
-
-    def sample_body(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Body:
-        """:meth:`sample` as a dumped BlobfinderData body (``stamp`` a dumped Stamp)."""
+    def sample(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Data:
+        """Render, and run the blobfinder on the image: a BlobfinderData body."""
         img = self.render(pose, scene, owner)
         blobs = self.finder.find_bodies(img, self.depth)
-        return {"stamp": stamp, "width": self.spec.width_px, "height": self.spec.height_px, "blobs": blobs}
+        return BlobfinderData, _BLOBFINDER(stamp=stamp, width=self.spec.width_px, height=self.spec.height_px,
+                                           blobs=blobs)
 
 
 class CameraImages:
@@ -104,9 +105,8 @@ class CameraImages:
             spec.model_copy(update={"width_px": w, "height_px": h}), robot, skin_m=skin_m)
         self.width_px, self.height_px = w, h
 
-    def sample_body(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Body:
+    def sample(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Data:
         """A CameraData body of this step's image (call after the blobfinder's sample)."""
         img = self._blob_camera.image if self._own is None else self._own.render(pose, scene, owner)
-        # CameraData's fields in declaration order (tests hold this equal to the dump).
-        return {"stamp": stamp, "width": self.width_px, "height": self.height_px, "format": "rgb8",
-                "fov": self.fov_rad, "image": np.ascontiguousarray(img).tobytes()}
+        return CameraData, _CAMERA(stamp=stamp, width=self.width_px, height=self.height_px, format="rgb8",
+                                   fov=self.fov_rad, image=np.ascontiguousarray(img).tobytes())

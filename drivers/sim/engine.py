@@ -3,7 +3,7 @@
 One ``pymunk.Space`` holds the solid segments of the layout and every robot body; one
 ``Scene`` holds what the sensors see. ``step()`` advances one control period in
 ``period_s / physics_dt_s`` substeps and keeps the task bookkeeping; ``sample()`` returns
-every device's data, stamped with the step's time and sequence number.
+every device's data (message type and body), stamped with the step's time and sequence number.
 
 Physics step: the default 0.05 s (2 substeps per 0.1 s period; Stage moves its robots once
 per 100 ms) keeps free motion exact (the drive aims each substep along the chord of its arc,
@@ -26,14 +26,15 @@ from typing import Any
 
 import numpy as np
 import pymunk
-from pydantic import BaseModel
 
+from ais.drivers.base import Data
 from ais.drivers.description import RobotDescription
 from ais.drivers.sim.body import COLL_ROBOT, COLL_WORLD
 from ais.drivers.sim.robot import SimContext, SimRobot, make_robot
 from ais.drivers.sim.scene import Scene
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Stamp
+from ais.proto.common import DeviceAddr, Pose2d, Stamp
 from ais.proto.keys import check_robot_name
 from ais.proto.position2d import Position2dCmd
 from ais.proto.sim import TaskState
@@ -43,6 +44,7 @@ DEFAULT_PHYSICS_DT_S = 0.05
 WALL_RADIUS_M = 0.001  # collision thickness of a wall segment (sensors see the thin line)
 WALL_FRICTION = 0.3
 COLLISION_SLOP_M = 0.0005
+_STAMP, _TASK, _POSE = body_maker(Stamp), body_maker(TaskState), body_maker(Pose2d)
 
 
 @dataclass
@@ -138,9 +140,7 @@ class Engine:
         for other in (COLL_WORLD, COLL_ROBOT):
             self.space.on_collision(COLL_ROBOT, other, begin=self._on_begin, separate=self._on_separate)
         self._sample_seq = -1
-        self._sample: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
-        self._models_seq = -1
-        self._models: dict[DeviceAddr, BaseModel] = {}
+        self._sample: dict[DeviceAddr, Data] = {}
         self._update_tasks()
 
     def _add_walls(self, layout: Layout) -> None:
@@ -238,25 +238,19 @@ class Engine:
     def _body_distance(self, robot: SimRobot, point: tuple[float, float]) -> float:
         return max(0.0, min(s.point_query(point).distance for s in robot.shapes))
 
-    def sample_bodies(self) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
-        """Data of every device as dumped bodies with their message types, stamped with
-        this step; computed once per step (what the server packs onto the wire)."""
+    def sample(self, stamp: Body | None = None) -> dict[DeviceAddr, Data]:
+        """Data of every device, computed once per step (sampling draws the sensors' noise:
+        a second call in the same step gives the first one's data). ``stamp`` is the host's
+        dumped Stamp of this step; without one, the engine's own clock stamps it."""
         if self._sample_seq != self.seq:
-            stamp = Stamp(time_s=self.time_s, seq=self.seq)
-            out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+            if stamp is None:
+                stamp = _STAMP(time_s=self.time_s, seq=self.seq)
+            out: dict[DeviceAddr, Data] = {}
             for r in self.robots.values():
-                out.update(r.sample_bodies(stamp))
+                out.update(r.sample(stamp))
             self._sample = out
             self._sample_seq = self.seq
         return dict(self._sample)
-
-    def sample(self) -> dict[DeviceAddr, BaseModel]:
-        """Data of every device, stamped with this step: :meth:`sample_bodies` validated
-        (once per step)."""
-        if self._models_seq != self.seq:
-            self._models = {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies().items()}
-            self._models_seq = self.seq
-        return dict(self._models)
 
     def task_bodies(self) -> dict[str, Body]:
         """Per robot: task progress, contacts, path length and true pose, as TaskState bodies."""
@@ -264,9 +258,8 @@ class Engine:
         for name, r in self.robots.items():
             t = self._tasks[name]
             x, y, a = r.true_pose()
-            # TaskState's fields in declaration order (tests hold this equal to the dump).
-            out[name] = {"complete": t.complete, "complete_time_s": t.complete_time_s, "contacts": t.contacts,
-                         "distance_m": t.distance_m, "pose": {"x": x, "y": y, "yaw": a}}
+            out[name] = _TASK(complete=t.complete, complete_time_s=t.complete_time_s, contacts=t.contacts,
+                              distance_m=t.distance_m, pose=_POSE(x=x, y=y, yaw=a))
         return out
 
     def task_states(self) -> dict[str, TaskState]:

@@ -19,16 +19,19 @@ import math
 
 import numpy as np
 
+from ais.drivers.base import Data
 from ais.drivers.description import RangerSpec
 from ais.drivers.sim import raycast as rc
-from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.bodies import body_maker
+from ais.proto.codec import Body
+from ais.proto.common import DeviceAddr, Interface, Pose2d
 from ais.proto.ir import IrData
 from ais.proto.ranger import RangerGeom
 from ais.proto.sonar import SonarData
 
 
 _NOISE_BATCH = 32  # samples of standard normals drawn per rng call
+_SONAR, _IR = body_maker(SonarData), body_maker(IrData)
 
 
 def _ray_angles(fov: float, n: int) -> np.ndarray:
@@ -109,14 +112,8 @@ class RangerSet:
         self._noise_i = 0
 
     def sample(self, pose: np.ndarray, scene, rng: np.random.Generator, owner: int,
-               stamp: Stamp) -> dict[DeviceAddr, SonarData | IrData]:
-        """Cast, apply the sensor models, and build one message per array."""
-        bodies = self.sample_bodies(pose, scene, rng, owner, {"time_s": stamp.time_s, "seq": stamp.seq})
-        return {addr: from_body(cls, body) for addr, (cls, body) in bodies.items()}
-
-    def sample_bodies(self, pose: np.ndarray, scene, rng: np.random.Generator, owner: int,
-                      stamp: Body) -> dict[DeviceAddr, tuple[type[SonarData] | type[IrData], Body]]:
-        """:meth:`sample` as dumped bodies with their message types (``stamp`` a dumped Stamp)."""
+               stamp: Body) -> dict[DeviceAddr, Data]:
+        """Cast, apply the sensor models, and give one SonarData or IrData body per array."""
         if not self.arrays:
             return {}
         # Normals are drawn for many samples at a time (one rng call instead of one per
@@ -129,11 +126,10 @@ class RangerSet:
         rc.cast_rangers(pose, self.rays, noise, scene.seg, scene.n_total, float(owner), self.skin_m,
                         self.params, self.table, self.ranges, self.raw, self._work)
         ranges = self.ranges.tolist()
-        out: dict[DeviceAddr, tuple[type[SonarData] | type[IrData], Body]] = {}
+        out: dict[DeviceAddr, Data] = {}
         for a in self.arrays:
             if a.is_sonar:
-                out[a.addr] = (SonarData, {"stamp": stamp, "ranges": ranges[a.lo:a.hi]})
+                out[a.addr] = (SonarData, _SONAR(stamp=stamp, ranges=ranges[a.lo:a.hi]))
             else:
-                out[a.addr] = (IrData, {"stamp": stamp, "ranges": ranges[a.lo:a.hi],
-                                        "raw": self.raw[a.lo:a.hi].tolist()})
+                out[a.addr] = (IrData, _IR(stamp=stamp, ranges=ranges[a.lo:a.hi], raw=self.raw[a.lo:a.hi].tolist()))
         return out

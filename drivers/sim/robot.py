@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from pydantic import BaseModel
 
+from ais.drivers.base import Data
 from ais.drivers.description import RobotDescription
-from ais.drivers.sim.body import DiffDriveBody, normalize_angle, outline_of
+from ais.drivers.sim.body import DiffDriveBody, outline_of
 from ais.drivers.sim.camera import CameraImages, SimCamera
 from ais.drivers.sim.rangers import RangerSet
-from ais.proto.blobfinder import BlobfinderData
-from ais.proto.camera import CameraData
-from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.proto.bodies import body_maker
+from ais.proto.codec import Body
+from ais.proto.common import DeviceAddr, Interface, Pose2d
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData, Position2dGeom
 
 if TYPE_CHECKING:
@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 SKIN_FRACTION = 0.5  # sensor skin: half the body's bounding radius ...
 SKIN_MAX_M = 0.03  # ... at most 3 cm (raycast module notes)
 DEFAULT_BODY_RGB = 0x303030  # dark grey: matches none of the usual blob colours
+_POSITION2D = body_maker(Position2dData)
 _OPTIONS = {"body_rgb": int, "stall_window_s": float, "friction": float, "image_hz": float,
             "image_width_px": int, "image_height_px": int}
 
@@ -187,26 +188,20 @@ class SimRobot:
         """Per column distance [m] to the nearest painted face of the last image (0 = none)."""
         return None if self.camera is None else self.camera.depth
 
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, BaseModel]:
-        """Odometry, range arrays and blobs now (the bodies of :meth:`sample_bodies`, validated)."""
-        return {addr: from_body(cls, body) for addr, (cls, body) in self.sample_bodies(stamp).items()}
-
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
-        """Odometry, range arrays and blobs now, as dumped bodies with their message types."""
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
+        """Odometry, range arrays, blobs and (on its steps) the image now, stamped ``stamp``."""
         b = self.body
         pose = self._pose
         pose[0], pose[1], pose[2] = b.pose_raw  # after the last substep
-        st = {"time_s": stamp.time_s, "seq": stamp.seq}
-        # Position2dData's fields in declaration order (tests hold this equal to the dump).
-        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {
-            self.pos_addr: (Position2dData, {"stamp": st, "px": b.odom_x, "py": b.odom_y, "pa": b.odom_a,
-                                             "vx": b.enc_v, "vy": 0.0, "va": b.enc_w, "stall": b.stall})
+        out: dict[DeviceAddr, Data] = {
+            self.pos_addr: (Position2dData, _POSITION2D(stamp=stamp, px=b.odom_x, py=b.odom_y, pa=b.odom_a,
+                                                        vx=b.enc_v, va=b.enc_w, stall=b.stall))
         }
-        out.update(self.rangers.sample_bodies(pose, self._scene, self._sense_rng, self.owner, st))
+        out.update(self.rangers.sample(pose, self._scene, self._sense_rng, self.owner, stamp))
         if self.camera is not None:
-            out[self.camera.addr] = (BlobfinderData, self.camera.sample_body(pose, self._scene, self.owner, st))
-        if self.image is not None and stamp.seq % self.image.every == 0:
-            out[self.image.addr] = (CameraData, self.image.sample_body(pose, self._scene, self.owner, st))
+            out[self.camera.addr] = self.camera.sample(pose, self._scene, self.owner, stamp)
+        if self.image is not None and stamp["seq"] % self.image.every == 0:
+            out[self.image.addr] = self.image.sample(pose, self._scene, self.owner, stamp)
         return out
 
     def close(self) -> None:

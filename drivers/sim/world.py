@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from pydantic import BaseModel
 
-from ais.drivers.base import Request, RobotSpec, WorldDriver, standard_requests
+from ais.drivers.base import Data, Request, RobotSpec, WorldDriver, standard_requests
 from ais.drivers.sim.engine import Engine, RobotSlot
 from ais.drivers.sim.start_check import check_starts
 from ais.drivers.sim.layout import Layout
@@ -20,7 +20,7 @@ from ais.drivers.sim.world_build import build_layout
 from ais.drivers.sim.world_file import WorldFile
 from ais.drivers.sim.worldmap import world_map
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.common import DeviceAddr, Interface
 from ais.proto.position2d import Position2dCmd
 from ais.proto.sim import RobotInfo, TaskInfo, WorldMap
 
@@ -102,9 +102,9 @@ class SimWorld(WorldDriver):
             set_odometry=lambda pose: robot().set_odometry(pose),
         )
 
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
-        """Every device's data of this step (stamped by the world, whose clock is the host's)."""
-        return self._engine.sample_bodies()
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
+        """Every device's data of this step, stamped with the host's ``stamp``."""
+        return self._engine.sample(stamp)
 
     def close(self) -> None:
         """Stop every robot and release the physics."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ais.drivers.base import messages
 from ais.drivers.description import RobotDescription, resolve_robot
 from ais.proto.common import DeviceAddr, Interface
 from ais.drivers.sim.engine import Engine, RobotSlot
@@ -72,7 +73,7 @@ def engine(layout: Layout, platform: str | RobotDescription = "pioneer", *, seed
 
 def data_of(eng: Engine, robot: str, interface: Interface, index: int = 0):
     """The sample of one device."""
-    return eng.sample()[DeviceAddr(robot=robot, interface=interface, index=index)]
+    return messages(eng.sample())[DeviceAddr(robot=robot, interface=interface, index=index)]
 
 
 def run(eng: Engine, seconds: float) -> None:

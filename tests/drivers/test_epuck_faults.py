@@ -1,6 +1,6 @@
 """The epuck driver when its link fails, over real ptys: the line stalls for 5 s, a reply is
 cut in half, the pty is closed and the robot comes back under the same name. The driver never
-raises out of ``sample_bodies``; its devices are in ``faults()`` with a reason naming the port;
+raises out of ``sample``; its devices are in ``faults()`` with a reason naming the port;
 commands raise DeviceFailed; the poll thread resynchronises or reconnects by itself."""
 
 from __future__ import annotations
@@ -19,12 +19,11 @@ from ais.drivers.description import resolve_robot
 from ais.drivers.epuck.driver import EpuckRobot
 from ais.drivers.epuck.emulator import EpuckEmulator
 from ais.drivers.robot_backend import KinematicBackend, box_walls
-from ais.proto.common import Stamp
 from ais.proto.position2d import Position2dCmd
 
 EPUCK = resolve_robot("epuck")
 WAIT_S = 15.0
-STAMP = Stamp(time_s=0.0, seq=0)
+STAMP = {"time_s": 0.0, "seq": 0}  # the host's dumped Stamp
 
 
 def _backend() -> KinematicBackend:
@@ -65,11 +64,11 @@ def test_a_5_s_stall_fails_the_devices_stops_the_wheels_once_back_and_recovers(c
             assert reason.endswith("; resynchronising")
             with pytest.raises(DeviceFailed, match="stalled: no whole reply"):
                 robot.command(robot.pos_addr, Position2dCmd(vx=0.05, va=0.0))
-            assert robot.sample_bodies(STAMP) == {}
+            assert robot.sample(STAMP) == {}
             assert emu.speeds[0] > 300  # no watchdog on the robot: it drives on while the line is down
             assert _wait(lambda: robot.faults() == {}), robot.faults()
             assert emu.wait_until(lambda: emu.speeds == (0, 0), WAIT_S)  # the queued stop went first
-            bodies = robot.sample_bodies(STAMP)
+            bodies = robot.sample(STAMP)
             assert set(bodies) == {robot.pos_addr, robot.ir_addr}
             robot.command(robot.pos_addr, Position2dCmd(vx=-0.05, va=0.0))
             assert emu.wait_until(lambda: emu.speeds[0] < -300, WAIT_S)
@@ -92,7 +91,7 @@ def test_a_cut_reply_leaves_the_hosted_data_in_step(caplog) -> None:
             assert errors >= 1
             time.sleep(1.0)  # ten more polls
             assert robot.errors == errors and robot.faults() == {}
-            body = robot.sample_bodies(STAMP)[robot.ir_addr][1]
+            body = robot.sample(STAMP)[robot.ir_addr][1]
             assert body["raw"] == want
             assert "resynchronised with " + emu.path in caplog.text
         finally:
@@ -112,7 +111,7 @@ def test_a_closed_pty_fails_the_devices_and_a_robot_back_under_the_same_name_is_
     _point(name, first.path)
     robot = _robot(str(name))
     try:
-        assert _wait(lambda: robot.sample_bodies(STAMP) != {})
+        assert _wait(lambda: robot.sample(STAMP) != {})
         first.stop()  # the robot side of the pty is closed: Bluetooth gone
         assert _wait(lambda: "attempt 2" in robot.faults().get(robot.pos_addr, "")), robot.faults()
         reason = robot.faults()[robot.ir_addr]
@@ -120,11 +119,11 @@ def test_a_closed_pty_fails_the_devices_and_a_robot_back_under_the_same_name_is_
         with pytest.raises(DeviceFailed, match=re.escape(f"serial link {name} failed")):
             robot.set_motor_power(True)
         robot.release_control(robot.pos_addr)  # never raises
-        assert robot.sample_bodies(STAMP) == {}
+        assert robot.sample(STAMP) == {}
         second = EpuckEmulator(_backend()).start()
         _point(name, second.path)
         assert _wait(lambda: robot.faults() == {}), robot.faults()
-        assert _wait(lambda: robot.sample_bodies(STAMP) != {})
+        assert _wait(lambda: robot.sample(STAMP) != {})
         robot.set_motor_power(True)
         robot.command(robot.pos_addr, Position2dCmd(vx=0.05, va=0.0))
         assert second.wait_until(lambda: second.speeds[0] > 300, WAIT_S)

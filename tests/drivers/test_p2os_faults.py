@@ -1,6 +1,6 @@
 """The p2os driver when its link fails, over real ptys: the emulated Pioneer's line stalls for
 5 s, the emulator process is killed, the pty is closed. The driver never raises out of
-``sample_bodies``; its devices are in ``faults()`` with a reason naming the port; commands
+``sample``; its devices are in ``faults()`` with a reason naming the port; commands
 raise DeviceFailed; it reconnects on its own thread and the pose continues."""
 
 from __future__ import annotations
@@ -22,12 +22,11 @@ from ais.drivers.p2os.driver import P2OSRobot
 from ais.drivers.p2os.emulator import P2OSEmulator
 from ais.drivers.p2os.packet import Cmd
 from ais.drivers.robot_backend import KinematicBackend
-from ais.proto.common import Stamp
 from ais.proto.position2d import MotorPowerReq, MotorState, Position2dCmd
 
 PIONEER = resolve_robot("pioneer")
 WAIT_S = 15.0
-STAMP = Stamp(time_s=0.0, seq=0)
+STAMP = {"time_s": 0.0, "seq": 0}  # the host's dumped Stamp
 
 
 def _robot(device: str, **link) -> P2OSRobot:
@@ -72,7 +71,7 @@ def test_a_5_s_stall_fails_the_devices_then_the_link_reconnects_and_the_pose_con
                 robot.command(robot.pos_addr, Position2dCmd(vx=0.1, va=0.0))
             with pytest.raises(DeviceFailed, match="stalled"):
                 robot.requests(robot.pos_addr)["motor_power"].handle(MotorPowerReq(state=MotorState.ON))
-            assert robot.sample_bodies(STAMP) == {}  # no raise, and no stale data stamped as new
+            assert robot.sample(STAMP) == {}  # no raise, and no stale data stamped as new
             assert _wait(lambda: "attempt 2" in (robot.link.fault or "")), robot.link.fault
             # The STOP could not get through the stalled line: the robot's own watchdog halted it.
             assert emu.wait_until(lambda: emu.stats.watchdog_stops == 1, WAIT_S) and emu.setpoint == (0.0, 0.0)
@@ -82,7 +81,7 @@ def test_a_5_s_stall_fails_the_devices_then_the_link_reconnects_and_the_pose_con
             assert robot.faults() == {}
             assert emu.wait_until(lambda: emu.motors_on, WAIT_S)
             assert emu.stats.commands[Cmd.CLOSE] >= 1
-            bodies = robot.sample_bodies(STAMP)
+            bodies = robot.sample(STAMP)
             assert set(bodies) == {robot.pos_addr, robot.sonar_addr}
             pos = bodies[robot.pos_addr][1]
             assert pos["px"] == pytest.approx(at_fault.x, abs=0.002) and pos["pa"] == pytest.approx(at_fault.yaw)
@@ -139,7 +138,7 @@ def test_the_emulator_dies_and_a_new_one_on_the_same_name_is_found(tmp_path: Pat
         assert reason.startswith(f"pioneer: serial link {name} failed: reading:") and "reconnecting" in reason, reason
         with pytest.raises(DeviceFailed, match=re.escape(f"serial link {name} failed")):
             robot.command(robot.pos_addr, Position2dCmd(vx=0.1, va=0.0))
-        assert robot.sample_bodies(STAMP) == {}
+        assert robot.sample(STAMP) == {}
         assert _wait(lambda: "attempt 2" in (robot.link.fault or "")), robot.link.fault
         second, pty2 = _emulator_process()
         _point(name, pty2)
@@ -168,7 +167,7 @@ def test_a_closed_pty_fails_the_devices_and_close_still_returns() -> None:
         with pytest.raises(DeviceFailed):
             robot.set_motor_power(True)
         robot.release_control(robot.pos_addr)  # never raises, even now
-        assert robot.sample_bodies(STAMP) == {}
+        assert robot.sample(STAMP) == {}
     finally:
         t0 = time.monotonic()
         robot.close()

@@ -11,6 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "drivers"))
 from sim_worlds import box, data_of, engine, make_layout, room, run  # noqa: E402
 
+from ais.drivers.base import messages  # noqa: E402
 from ais.drivers.description import resolve_robot  # noqa: E402
 from ais.proto.common import DeviceAddr, Interface  # noqa: E402
 from ais.proto.position2d import Position2dCmd  # noqa: E402
@@ -57,13 +58,16 @@ def test_sample_is_stamped_and_computed_once_per_step() -> None:
     eng = engine(make_layout(room()))
     first = eng.sample()
     assert set(first) == set(eng.devices())
-    assert all(m.stamp.seq == 0 and m.stamp.time_s == 0.0 for m in first.values())
-    again = eng.sample()
+    assert all(m.stamp.seq == 0 and m.stamp.time_s == 0.0 for m in messages(first).values())
+    again = eng.sample({"time_s": 5.0, "seq": 50})  # the step's data is the first call's, stamp and all
     assert all(again[k] is first[k] for k in first)
     run(eng, 1.0)
-    later = eng.sample()
+    later = messages(eng.sample())
     assert all(m.stamp.seq == 10 and m.stamp.time_s == pytest.approx(1.0) for m in later.values())
     assert eng.time_s == pytest.approx(1.0) and eng.seq == 10
+    eng.step()
+    host = {"time_s": eng.time_s, "seq": eng.seq}
+    assert all(body["stamp"] is host for _, body in eng.sample(host).values())  # the host's, as it is
 
 
 def test_sliding_along_a_wall_counts_one_contact_and_a_new_hit_counts_again() -> None:
@@ -102,7 +106,7 @@ def trace(seed: int, steps: int = 60):
     out = []
     for _ in range(steps):
         eng.step()
-        d = eng.sample()
+        d = messages(eng.sample())
         out.append((eng.robots["r0"].true_pose(), tuple(d[DeviceAddr(robot="r0", interface=Interface.SONAR,
                                                                        index=0)].ranges)))
     return out
@@ -176,7 +180,8 @@ def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform
     for k, cmd in enumerate(cmds):
         eng.command("r", cmd)
         eng.step()
-        bodies, models = eng.sample_bodies(), eng.sample()
+        bodies = eng.sample()
+        models = messages(bodies)
         assert set(bodies) == set(models) == set(eng.devices())
         for addr, (cls, body) in bodies.items():
             assert type(models[addr]) is cls
@@ -192,9 +197,9 @@ def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform
     assert (seen["blobs"] > 0) is sees_blobs and seen["complete_none"] == len(cmds)
 
 
-def test_a_driver_with_models_only_gets_bodies_from_its_models() -> None:
-    # A hardware driver need only implement sample(); the server packs the dumped models.
-    from ais.drivers.base import HostedDriver
+def test_a_driver_that_builds_models_samples_them_as_bodies() -> None:
+    # A driver may build models and give them as samples (as_data); the host packs the dumps.
+    from ais.drivers.base import HostedDriver, as_data
     from ais.proto import encode
     from ais.proto.codec import pack
     from ais.proto.common import Stamp
@@ -205,10 +210,11 @@ def test_a_driver_with_models_only_gets_bodies_from_its_models() -> None:
     class ModelsOnly(HostedDriver):
         robots = period_s = command_type = command = requests = None  # type: ignore[assignment]
 
-        def sample(self, stamp: Stamp) -> dict:
-            return {addr: Position2dData(stamp=stamp, px=1, py=2.5, pa=0.1, vx=0, va=0.2, stall=False)}
+        def sample(self, stamp: dict) -> dict:
+            return {addr: as_data(Position2dData(stamp=Stamp(**stamp), px=1, py=2.5, pa=0.1, vx=0, va=0.2,
+                                                 stall=False))}
 
-    stamp = Stamp(time_s=1.5, seq=15)
-    ((got, (cls, body)),) = ModelsOnly().sample_bodies(stamp).items()
-    assert got == addr and cls is Position2dData
-    assert pack(cls, body) == encode(ModelsOnly().sample(stamp)[addr])
+    stamp = {"time_s": 1.5, "seq": 15}
+    ((got, (cls, body)),) = ModelsOnly().sample(stamp).items()
+    assert got == addr and cls is Position2dData and body["stamp"] == stamp
+    assert pack(cls, body) == encode(messages(ModelsOnly().sample(stamp))[addr])

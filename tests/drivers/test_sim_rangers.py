@@ -9,7 +9,7 @@ import pytest
 from sim_worlds import SEG_MARKER, data_of, engine, make_layout
 
 from ais.drivers.description import resolve_robot
-from ais.proto.common import DeviceAddr, Interface, Stamp
+from ais.proto.common import DeviceAddr, Interface
 from ais.proto.ir import IrData
 from ais.proto.ranger import RangerGeom
 from ais.proto.sonar import SonarData
@@ -51,7 +51,7 @@ def test_sonar_noise_follows_stage_model() -> None:
     r = eng.robots["r0"]
     reads = []
     for k in range(400):
-        reads.append(r.sample(Stamp(time_s=0.0, seq=k))[DeviceAddr(robot="r0", interface=SONAR, index=0)].ranges[3])
+        reads.append(r.sample({"time_s": 0.0, "seq": k})[DeviceAddr(robot="r0", interface=SONAR, index=0)][1]["ranges"][3])
     true = (7.0 - 5.17) / math.cos(math.radians(2.5))
     sd = (0.005 + 0.01 * true) * 2.0
     assert np.mean(reads) == pytest.approx(true, abs=4 * sd / math.sqrt(400))
@@ -128,7 +128,7 @@ def test_epuck_ir_is_higher_when_closer_and_noise_matches_the_table() -> None:
     for d in (0.008, 0.015, 0.03, 0.05):
         eng = engine(make_layout([wall_facing(ps7, d, 0.004)]), "epuck")
         r = eng.robots["r0"]
-        reads = [r.sample(Stamp(time_s=0.0, seq=k))[DeviceAddr(robot="r0", interface=IR, index=0)].raw[7]
+        reads = [r.sample({"time_s": 0.0, "seq": k})[DeviceAddr(robot="r0", interface=IR, index=0)][1]["raw"][7]
                  for k in range(300)]
         raw, sd = lookup(d)
         assert np.mean(reads) == pytest.approx(raw, abs=5 * sd / math.sqrt(300) + 1e-6)

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 import pytest
 
+from ais.drivers.base import messages
 from ais.drivers.description import resolve_robot
 from ais.proto.common import Interface
 from ais.drivers.sim.engine import Engine, RobotSlot
@@ -198,7 +199,7 @@ def _largest_target_blob(lay: Layout, robot: str, pose: tuple[float, float, floa
     """The largest target-colour blob the robot's camera sees from pose (None if none)."""
     eng = Engine(dataclasses.replace(lay, starts=[pose]), [RobotSlot("r", resolve_robot(robot))], seed=1)
     try:
-        data = next(v for k, v in eng.sample().items() if k.interface == Interface.BLOBFINDER)
+        data = next(v for k, v in messages(eng.sample()).items() if k.interface == Interface.BLOBFINDER)
     finally:
         eng.close()
     blobs = [b for b in data.blobs if b.color == lay.target_rgb]

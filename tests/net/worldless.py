@@ -11,7 +11,7 @@ import math
 
 from pydantic import BaseModel
 
-from ais.drivers.base import HostedDriver, Request, standard_requests
+from ais.drivers.base import Data, HostedDriver, Request, as_data, standard_requests
 from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData, Position2dGeom
 from ais.proto.ranger import RangerGeom
@@ -71,16 +71,18 @@ class Worldless(HostedDriver):
 
         return standard_requests(addr, geom=geom, set_motor_power=set_motor_power, set_odometry=set_odometry)
 
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, BaseModel]:
+    def sample(self, stamp: dict) -> dict[DeviceAddr, Data]:
+        st = Stamp(**stamp)  # this driver builds models: the host's stamp as one
         if self._last_t is not None:
-            dt = stamp.time_s - self._last_t
+            dt = st.time_s - self._last_t
             self.x += self.v * math.cos(self.a) * dt
             self.y += self.v * math.sin(self.a) * dt
             self.a = math.atan2(math.sin(self.a + self.w * dt), math.cos(self.a + self.w * dt))
-        self._last_t = stamp.time_s
+        self._last_t = st.time_s
         return {
-            self.pos: Position2dData(stamp=stamp, px=self.x, py=self.y, pa=self.a, vx=self.v, va=self.w, stall=False),
-            self.sonar: SonarData(stamp=stamp, ranges=RANGES_M),
+            self.pos: as_data(Position2dData(stamp=st, px=self.x, py=self.y, pa=self.a, vx=self.v, va=self.w,
+                                             stall=False)),
+            self.sonar: as_data(SonarData(stamp=st, ranges=RANGES_M)),
         }
 
     def close(self) -> None:

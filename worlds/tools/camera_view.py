@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from ais.drivers.base import messages
 from ais.drivers.description import resolve_robot
 from ais.proto.common import Interface
 from ais.drivers.sim.engine import Engine, RobotSlot
@@ -33,7 +34,7 @@ def view(world_name: str, pose: tuple[float, float, float], seed: int = 0):
     lay = build_layout(world, seed)
     eng = Engine(dataclasses.replace(lay, starts=[pose]), [RobotSlot("r", resolve_robot(world.robot))], seed=seed)
     try:
-        data = next(v for k, v in eng.sample().items() if k.interface == Interface.BLOBFINDER)
+        data = next(v for k, v in messages(eng.sample()).items() if k.interface == Interface.BLOBFINDER)
         image = np.array(eng.robots["r"].camera_image)
     finally:
         eng.close()
