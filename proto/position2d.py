@@ -46,7 +46,7 @@ class Position2dCmd(Message):
 
     Refused (the server counts it as a bad payload and logs it): a value that is not a number
     (``"0.3"``, ``true``), NaN or an infinity. Clamped, by the driver (ais.drivers.base
-    contract; the simulated one in drivers/sim/body.py ``set_command``): ``vx`` to
+    contract; every driver through drivers/kinematics.py ``clamp_setpoint``): ``vx`` to
     +-``max_speed_mps`` and ``va`` to +-``max_yaw_rate`` of the robot file's ``[drive]``, the
     bounds ``req/geom`` reports. A clamped command is applied, not refused.
     """

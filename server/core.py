@@ -323,10 +323,6 @@ class DeviceServer:
         except DecodeError as exc:
             self.bad(exc)
             return False
-        if not all(math.isfinite(v) for v in cmd.__dict__.values() if isinstance(v, float)):
-            self.stats.bad_commands += 1
-            self.badlog.warning(f"command on '{key}' refused: non-finite value in {cmd!r}")
-            return False
         if not self.control.command_allowed(addr, grant):
             holder = self.control.holder_of(addr)
             why = (f"control is held by {self.control.describe(holder)}" if holder is not None

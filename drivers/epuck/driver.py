@@ -29,7 +29,6 @@ speeds on a 'D' or 'S' command).
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from collections.abc import Mapping
@@ -266,8 +265,7 @@ class EpuckRobot(HardwareRobot):
         state is OFF, or motors off, holds both wheels at 0); DeviceFailed while the link is down."""
         if addr != self.pos_addr or not isinstance(msg, Position2dCmd):
             raise ValueError(f"{addr} takes no command")
-        if not (math.isfinite(msg.vx) and math.isfinite(msg.va)):
-            raise ValueError(f"{addr}: set-point ({msg.vx}, {msg.va}) must be finite")
+        self.link.wheel_steps(msg.vx, msg.va)  # its clamp refuses a non-finite one now, not on the poll thread
         reason = self._fault_now()
         if reason is not None:
             raise DeviceFailed(reason)

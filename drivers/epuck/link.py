@@ -43,6 +43,7 @@ import serial
 from ais.drivers.description import RangerSpec
 from ais.drivers.epuck import protocol as pr
 from ais.drivers.ir_table import distance_from_raw
+from ais.drivers.kinematics import clamp_setpoint
 
 log = logging.getLogger("ais.drivers.epuck")
 
@@ -254,10 +255,10 @@ class EpuckLink:
     # ---- commands -----------------------------------------------------------------------
 
     def wheel_steps(self, v_mps: float, w_radps: float) -> tuple[int, int]:
-        """(left, right) [steps/s] for a body velocity, bounded to +-1000 each."""
-        if not (math.isfinite(v_mps) and math.isfinite(w_radps)):
-            raise ValueError(f"epuck set-point ({v_mps}, {w_radps}): must be finite")
-        return pr.wheel_steps(v_mps, w_radps, wheel_radius_m=self.wheel_radius_m, axle_m=self.axle_m)
+        """(left, right) [steps/s] for a body velocity, bounded to +-1000 each (ValueError if
+        not finite). The e-puck's clamp is per wheel: the body's speeds are not bounded first."""
+        v, w = clamp_setpoint(v_mps, w_radps, who="epuck")
+        return pr.wheel_steps(v, w, wheel_radius_m=self.wheel_radius_m, axle_m=self.axle_m)
 
     def set_speed(self, v_mps: float, w_radps: float) -> tuple[int, int]:
         """Send the wheel speeds for (v, w); returns them [steps/s]."""

@@ -47,7 +47,8 @@ from ais.drivers.p2os.packet import (
     frame,
 )
 from ais.drivers.p2os.params import MODELS, RobotParams
-from ais.drivers.p2os.sip import FLAG_MOTORS_ON, FLAG_SONARS_ON, Sip, encode_sip, normalize_angle
+from ais.drivers.kinematics import normalize_angle
+from ais.drivers.p2os.sip import FLAG_MOTORS_ON, FLAG_SONARS_ON, Sip, encode_sip
 from ais.drivers.robot_backend import RobotBackend
 from ais.drivers.serial_pty import PtyPort, TickLoop, line_baud
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import serial
 
+from ais.drivers.kinematics import clamp_setpoint
 from ais.drivers.p2os.packet import Cmd, PacketParser, encode_command
 from ais.drivers.p2os.params import RobotParams, robot_params
 from ais.drivers.p2os.sip import Odometry, Sip, SipError, SonarBank, decode_sip, is_sip
@@ -307,11 +308,8 @@ class P2OSLink:
             raise LinkFault(str(exc)) from None
 
     def clamp(self, v_mps: float, w_radps: float) -> tuple[float, float]:
-        """A set-point within the robot's bounds."""
-        if not (math.isfinite(v_mps) and math.isfinite(w_radps)):
-            raise ValueError(f"p2os set-point ({v_mps}, {w_radps}): must be finite")
-        return (max(-self.max_speed_mps, min(self.max_speed_mps, float(v_mps))),
-                max(-self.max_yaw_rate_radps, min(self.max_yaw_rate_radps, float(w_radps))))
+        """A set-point within the robot's bounds (ValueError if not finite)."""
+        return clamp_setpoint(v_mps, w_radps, self.max_speed_mps, self.max_yaw_rate_radps, who="p2os")
 
     def set_speed(self, v_mps: float, w_radps: float) -> bytes:
         """Send VEL [mm/s] and RVEL [deg/s] for (v, w), clamped; returns the bytes sent."""

@@ -40,6 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ais.drivers.kinematics import normalize_angle
+
 SIP_STOPPED = 0x32
 SIP_MOVING = 0x33
 TH_UNIT_RAD = 0.001534  # one THPOS unit (AngleConvFactor of every Pioneer 2/3 in params)
@@ -51,14 +53,6 @@ _TAIL = struct.Struct("<BBBBBHB")  # grip .. charge state: 8 bytes
 _ROTVEL = struct.Struct("<h")  # ROTVEL [0.1 deg/s], after CHARGE on newer ARCOS
 FLAG_MOTORS_ON = 0x0001
 FLAG_SONARS_ON = 0x001E
-
-
-def normalize_angle(a: float) -> float:
-    """Wrap an angle [rad] into (-pi, pi]."""
-    a = math.fmod(a + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 @dataclass

@@ -21,6 +21,7 @@ import numpy as np
 import pymunk
 
 from ais.drivers.description import BodySpec, DriveSpec
+from ais.drivers.kinematics import clamp_setpoint, normalize_angle
 
 COLL_ROBOT = 1  # pymunk collision_type of robot shapes
 COLL_WORLD = 2  # pymunk collision_type of static world segments
@@ -63,14 +64,6 @@ except (ImportError, AttributeError):  # pragma: no cover - depends on the pymun
 
     def _set_avel(b, w):
         b.angular_velocity = w
-
-
-def normalize_angle(a: float) -> float:
-    """Wrap an angle [rad] into (-pi, pi]."""
-    a = math.fmod(a + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 def outline_of(body: BodySpec) -> np.ndarray:
@@ -182,11 +175,8 @@ class DiffDriveBody:
     # --- commands ---------------------------------------------------------------------
 
     def set_command(self, vx: float, va: float) -> None:
-        """Clamp and store a velocity set-point [m/s, rad/s]."""
-        if not (math.isfinite(vx) and math.isfinite(va)):
-            raise ValueError(f"velocity command: vx={vx}, va={va} must be finite")
-        self.cmd_v = min(max(vx, -self._max_v), self._max_v)
-        self.cmd_w = min(max(va, -self._max_w), self._max_w)
+        """Clamp and store a velocity set-point [m/s, rad/s] (ValueError if not finite)."""
+        self.cmd_v, self.cmd_w = clamp_setpoint(vx, va, self._max_v, self._max_w, who="sim")
 
     def set_motors(self, on: bool) -> None:
         """Power the motors; turning them off also clears the set-point."""

@@ -11,7 +11,7 @@ import pytest
 from ais.proto import SCHEMA_VERSION, Ack, DeviceAddr, Interface, decode, encode
 from ais.proto.codec import from_body
 from ais.proto.control import ControlReq, ControlState, client_id_of
-from ais.proto.position2d import Position2dCmd, Position2dData
+from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
 from ais.proto.sim import Clock, InfoReq, ResetReq, StatsReq, ServerStats, TimeMode, WorldInfo, step_payload
 from ais.server.core import DeviceServer
 from ais.server.hosting import open_host
@@ -117,6 +117,10 @@ def test_bad_payloads_are_counted_and_answered_never_raised(core: DeviceServer) 
     assert core.stats.decode_errors == 2
     out = core.step(step_payload(1, {"pioneer/position2d/7": encode(Position2dCmd(vx=1.0, va=0.0))}), grant)
     assert out is not None and not out.refused and core.stats.bad_commands == 1
+    # A command made in this process without validation: the driver's clamp refuses it.
+    unchecked = Position2dCmd.model_construct(vx=float("nan"), vy=0.0, va=0.0, state=MotorState.ON)
+    assert not core.command(core.cmd_keys[core.keys.cmd(BASE)], unchecked, grant)
+    assert core.stats.bad_commands == 2 and core.stats.commands == 0
     reply, publish = core.request(core.keys.sim_req("info"), b"not a request")
     ack = decode(reply, Ack)
     assert not ack.ok and "sim/req/info" in ack.error and publish is None
