@@ -1,32 +1,119 @@
 """What every hardware driver shares: its entry point (one robot per serial link, no world),
-checking its command-line options, opening its camera, closing; and the
-camera device (``image_hz``, ``image_width_px``, ``image_height_px`` options), which serves the
-frames of the driver's ``--camera`` source at that rate beside whatever devices the driver has."""
+checking its command-line options, the robot's devices, geometry and requests from its
+description, opening its camera, closing; the camera device (``image_hz``,
+``image_width_px``, ``image_height_px`` options), which serves the frames of the driver's
+``--camera`` source at that rate beside whatever devices the driver has; and the lifecycle
+of an emulated firmware on a pseudo-terminal (``aisd emulate``, the tests)."""
 
 from __future__ import annotations
 
 import math
+import threading
 import time
-from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from abc import abstractmethod
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar
 
-from ais.drivers.base import Data, Driver, HostedDriver, Request, RobotSpec
+from pydantic import BaseModel
+
+from ais.drivers.base import Data, Driver, HostedDriver, Request, RobotSpec, standard_requests
 from ais.drivers.camera_source import CameraBlobs, load_colors
-from ais.drivers.description import RobotDescription
+from ais.drivers.description import RangerSpec, RobotDescription
+from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
+from ais.drivers.serial_pty import PtyPort, TickLoop
 from ais.proto.camera import CameraData
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface
+from ais.proto.common import DeviceAddr, Interface, Pose2d
+from ais.proto.position2d import Position2dCmd
 from ais.proto.sim import RobotInfo
+
+if TYPE_CHECKING:
+    from ais.drivers.robot_backend import RobotBackend
 
 IMAGE_OPTIONS = ("image_hz", "image_width_px", "image_height_px")
 
 
 class HardwareRobot(HostedDriver):
     """One real robot behind a serial ``link`` and an optional ``camera``: the parts every such
-    driver does alike (closing releases the link, then the camera)."""
+    driver does alike. Its devices are position2d 0, the description's first range array of
+    :attr:`ranger_interface` and, with a ``camera`` option, the blobfinder; geometry comes from
+    the description alone (``drivers/geometry.py``); it has fresh data every
+    :attr:`data_period_s`; closing releases the link, then the camera.
 
+    A subclass's ``__init__`` calls :meth:`_describe`, opens and connects its link, then
+    :meth:`_start_camera`; it implements the commands, the motor power, the odometry, the
+    faults and the sample.
+    """
+
+    driver_name: ClassVar[str]  # what RobotInfo names (clients pick the real-robot profile by it)
+    ranger_interface: ClassVar[str]  # "sonar" or "ir"
+    data_period_s: ClassVar[float]  # [s] the link's data cycle
     link: Any
     camera: CameraBlobs | None = None
+
+    def _describe(self, spec: RobotSpec, opts: Mapping[str, Any]) -> RangerSpec:
+        """Name, description, device addresses and geometries from ``spec``; the range array's spec."""
+        self.name = spec.name
+        self.description = d = spec.description
+        ranger = ranger_of(d, self.ranger_interface)
+        self.pos_addr = DeviceAddr(robot=self.name, interface=Interface.POSITION2D, index=0)
+        self.ranger_addr = DeviceAddr(robot=self.name, interface=Interface(self.ranger_interface), index=ranger.index)
+        self._geoms: dict[DeviceAddr, BaseModel] = {self.pos_addr: position2d_geom(d),
+                                                     self.ranger_addr: ranger_geom(ranger)}
+        self.camera = None
+        self.blob_addr: DeviceAddr | None = None
+        if opts.get("camera") is not None:
+            idx = d.camera.blobfinder.index if d.camera is not None else 0
+            self.blob_addr = DeviceAddr(robot=self.name, interface=Interface.BLOBFINDER, index=idx)
+        return ranger
+
+    def _start_camera(self, opts: dict[str, Any]) -> None:
+        """Open the camera the options ask for (:meth:`_open_camera`); if that fails, close the
+        link, which is connected by now, and raise."""
+        try:
+            self._open_camera(opts)
+        except BaseException:
+            self.link.close()
+            raise
+
+    def _open_camera(self, opts: dict[str, Any]) -> None:
+        """An OpenCV camera source, if the options name one (a driver with a camera of its own
+        overrides this)."""
+        self.camera = open_camera(self.description, opts)
+
+    @property
+    def robots(self) -> list[RobotInfo]:
+        """This robot, reported with its driver's name."""
+        devs = [self.pos_addr, self.ranger_addr] + ([self.blob_addr] if self.blob_addr is not None else [])
+        return [RobotInfo(name=self.name, platform=self.description.platform, driver=self.driver_name, devices=devs)]
+
+    @property
+    def period_s(self) -> float:
+        """[s] how often the link has fresh data."""
+        return self.data_period_s
+
+    def command_type(self, addr: DeviceAddr) -> type[BaseModel] | None:
+        """position2d takes velocity commands; the sensors take none."""
+        return Position2dCmd if addr == self.pos_addr else None
+
+    def requests(self, addr: DeviceAddr) -> dict[str, Request]:
+        """geom, motor_power, set_odom, reset_odom (position2d); geom (the range array)."""
+        return standard_requests(addr, geom=self.geom, set_motor_power=self.set_motor_power,
+                                 set_odometry=self.set_odometry)
+
+    def geom(self, addr: DeviceAddr) -> BaseModel:
+        """Geometry of position2d or the range array, from the robot description."""
+        if addr not in self._geoms:
+            raise ValueError(f"device {addr} has no geometry request")
+        return self._geoms[addr]
+
+    @abstractmethod
+    def set_motor_power(self, on: bool) -> None:
+        """Player's MOTOR_POWER request: the motors on or off."""
+
+    @abstractmethod
+    def set_odometry(self, pose: Pose2d) -> None:
+        """Odometry reads ``pose`` from now on."""
 
     def close(self) -> None:
         """Release the link (which stops the robot), then the camera."""
@@ -65,6 +152,64 @@ class SerialDriver(Driver):
     def emulator(self, backend: Any) -> Any:
         """The robot's firmware, emulated over ``backend`` on a new pty."""
         return self.emulator_class(backend)
+
+
+class EmulatedFirmware:
+    """What an emulated robot firmware does alike whatever its protocol: it serves one pty
+    (``path`` is the port a driver opens) on a :class:`~ais.drivers.serial_pty.TickLoop`,
+    answering bytes as they come (:meth:`_on_bytes`) and running the robot's clock every
+    ``period_s`` (:meth:`_on_tick`), both under one condition ``_cond`` that
+    :meth:`wait_until` waits on; stopping halts the backend. Used as a context manager, it
+    serves inside the ``with``."""
+
+    def __init__(self, backend: "RobotBackend", port: PtyPort | None, period_s: float, thread_name: str) -> None:
+        self.backend = backend
+        self.port = port or PtyPort()
+        self._cond = threading.Condition()
+        self._loop = TickLoop(self.port, period_s, self._on_bytes, self._on_tick, thread_name)
+
+    @property
+    def path(self) -> str:
+        """The pty slave a driver opens."""
+        return self.port.path
+
+    def start(self) -> Any:
+        """Serve the pty on a thread, after one read of the backend: a simulator's first
+        sample compiles or loads its kernels, which must not make the first answers late."""
+        self.backend.read()
+        self._greet()
+        self._loop.start()
+        return self
+
+    def _greet(self) -> None:
+        """What the firmware does once before it serves (nothing, unless it says hello)."""
+
+    def stop(self) -> None:
+        """Stop serving, halt the backend and close the pty."""
+        self._loop.stop()
+        self.backend.set_velocity(0.0, 0.0)
+        self.port.close()
+
+    def __enter__(self) -> Any:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def wait_until(self, pred: Callable[[], bool], timeout_s: float) -> bool:
+        """Block until ``pred()`` holds (checked after every byte batch and tick) or the timeout."""
+        with self._cond:
+            return self._cond.wait_for(pred, timeout=timeout_s)
+
+    def stall_link(self, seconds: float) -> None:
+        """Hold the line for ``seconds``: nothing is read; the robot's clock runs on."""
+        self._loop.hold_reads(seconds)
+
+    def _on_bytes(self, data: bytes) -> None:
+        raise NotImplementedError
+
+    def _on_tick(self) -> None:
+        raise NotImplementedError
 
 
 def check_options(driver: str, options: Mapping[str, Any] | None, known: dict[str, type],

@@ -36,22 +36,20 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import Data, DeviceFailed, Request, RobotSpec, standard_requests
+from ais.drivers.base import Data, DeviceFailed, RobotSpec
 from ais.drivers.blobfinder import BlobFinder
-from ais.drivers.camera_source import CameraBlobs, load_colors
+from ais.drivers.camera_source import load_colors
 from ais.drivers.description import ColorClass
 from ais.drivers.epuck import protocol as pr
 from ais.drivers.epuck.emulator import EpuckEmulator
 from ais.drivers.epuck.link import EpuckError, EpuckLink, EpuckLinkLost, EpuckReading
-from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
-from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options, open_camera
+from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.bodies import body_maker
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface, Pose2d
+from ais.proto.common import DeviceAddr, Pose2d
 from ais.proto.ir import IrData
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
-from ais.proto.sim import RobotInfo
 
 log = logging.getLogger("ais.drivers.epuck")
 DRIVER_NAME = "epuck"
@@ -63,6 +61,10 @@ _OPTIONS = {"device": str, "baud": int, "binary": bool, "camera": str, "colors":
 class EpuckRobot(HardwareRobot):
     """One e-puck on one serial link."""
 
+    driver_name = DRIVER_NAME
+    ranger_interface = "ir"
+    data_period_s = POLL_PERIOD_S
+
     def __init__(self, spec: RobotSpec, options: Mapping[str, Any] | None,
                  link_options: Mapping[str, Any] | None = None, *, stall_s: float = 2.0,
                  retry_s: float = 1.0) -> None:
@@ -70,12 +72,8 @@ class EpuckRobot(HardwareRobot):
         timing keywords (tests: a shorter reply timeout)."""
         opts = check_options(DRIVER_NAME, options, _OPTIONS, ("device",))
         self.stall_s, self.retry_s = float(stall_s), float(retry_s)
-        self.name = spec.name
-        self.description = d = spec.description
-        self.ir = ranger_of(d, "ir")
-        self.pos_addr = DeviceAddr(robot=self.name, interface=Interface.POSITION2D, index=0)
-        self.ir_addr = DeviceAddr(robot=self.name, interface=Interface.IR, index=self.ir.index)
-        self._geoms: dict[DeviceAddr, BaseModel] = {self.pos_addr: position2d_geom(d), self.ir_addr: ranger_geom(self.ir)}
+        self.ir = self._describe(spec, opts)
+        d = self.description
         self.image_every = max(1, int(opts.get("image_every", 5)))
         self.link = EpuckLink(opts["device"], baud=opts.get("baud", pr.BAUD), wheel_radius_m=d.drive.wheel_radius_m,
                               axle_m=d.drive.axle_m, ir=self.ir, binary=opts.get("binary", True),
@@ -95,25 +93,25 @@ class EpuckRobot(HardwareRobot):
         self._report: list[int] = []
         self._blobs: list[Body] = []
         self._img_size = pr.DEFAULT_IMAGE_PX
-        self.camera: CameraBlobs | None = None
-        self.blob_addr: DeviceAddr | None = None
-        try:
-            if opts.get("camera") == "link":
-                self._setup_link_camera(opts)
-            else:
-                self.camera = open_camera(d, opts)
-        except BaseException:
-            self.link.close()
-            raise
-        if opts.get("camera") is not None:
-            idx = d.camera.blobfinder.index if d.camera is not None else 0
-            self.blob_addr = DeviceAddr(robot=self.name, interface=Interface.BLOBFINDER, index=idx)
+        self._start_camera(opts)
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._pending: tuple[float, float] | None = None
         self.poll_once()  # data before the host's first sample (if it fails, the thread retries)
         self._thread = threading.Thread(target=self._poll_loop, name="epuck-poll", daemon=True)
         self._thread.start()
+
+    @property
+    def ir_addr(self) -> DeviceAddr:
+        """The IR array's address."""
+        return self.ranger_addr
+
+    def _open_camera(self, opts: dict[str, Any]) -> None:
+        """The e-puck's own camera over the link (``camera = "link"``), or an OpenCV source."""
+        if opts.get("camera") == "link":
+            self._setup_link_camera(opts)
+        else:
+            super()._open_camera(opts)
 
     def _setup_link_camera(self, opts: dict[str, Any]) -> None:
         if "colors" in opts:
@@ -235,21 +233,6 @@ class EpuckRobot(HardwareRobot):
 
     # ---- HostedDriver ---------------------------------------------------------------------
 
-    @property
-    def robots(self) -> list[RobotInfo]:
-        """This e-puck, reported with the epuck driver."""
-        devs = [self.pos_addr, self.ir_addr] + ([self.blob_addr] if self.blob_addr is not None else [])
-        return [RobotInfo(name=self.name, platform=self.description.platform, driver=DRIVER_NAME, devices=devs)]
-
-    @property
-    def period_s(self) -> float:
-        """[s] how often the robot is polled."""
-        return POLL_PERIOD_S
-
-    def command_type(self, addr: DeviceAddr) -> type[BaseModel] | None:
-        """position2d takes velocity commands."""
-        return Position2dCmd if addr == self.pos_addr else None
-
     def faults(self) -> dict[DeviceAddr, str]:
         """position2d, ir and a link camera while the link is down or out of step."""
         reason = self._fault_now()
@@ -303,17 +286,6 @@ class EpuckRobot(HardwareRobot):
                 r = self._reading
                 self._reading = EpuckReading(raw=r.raw, ranges_m=r.ranges_m, steps=r.steps, speeds=r.speeds,
                                              pose=(pose.x, pose.y, pose.yaw), vx=r.vx, va=r.va)
-
-    def requests(self, addr: DeviceAddr) -> dict[str, Request]:
-        """geom, motor_power, set_odom, reset_odom (position2d); geom (ir)."""
-        return standard_requests(addr, geom=self.geom, set_motor_power=self.set_motor_power,
-                                 set_odometry=self.set_odometry)
-
-    def geom(self, addr: DeviceAddr) -> BaseModel:
-        """Geometry of position2d or ir, from the robot description."""
-        if addr not in self._geoms:
-            raise ValueError(f"device {addr} has no geometry request")
-        return self._geoms[addr]
 
     def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The newest poll's odometry and IR, and the newest image's blobs."""

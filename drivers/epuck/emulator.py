@@ -30,8 +30,9 @@ import cv2
 import numpy as np
 
 from ais.drivers.epuck import protocol as pr
+from ais.drivers.hardware import EmulatedFirmware
 from ais.drivers.robot_backend import RobotBackend
-from ais.drivers.serial_pty import PtyPort, TickLoop
+from ais.drivers.serial_pty import PtyPort
 
 log = logging.getLogger("ais.drivers.epuck")
 
@@ -51,13 +52,12 @@ def _wrap16(v: float) -> int:
     return ((int(round(v)) + 0x8000) & 0xFFFF) - 0x8000
 
 
-class EpuckEmulator:
+class EpuckEmulator(EmulatedFirmware):
     """An emulated e-puck serving one pty; ``path`` is the port a driver opens."""
 
     def __init__(self, backend: RobotBackend, *, port: PtyPort | None = None, tick_s: float = 0.1,
                  image_px: tuple[int, int] = pr.DEFAULT_IMAGE_PX) -> None:
-        self.backend = backend
-        self.port = port or PtyPort()
+        super().__init__(backend, port, tick_s, "epuck-emulator")
         self.tick_s = float(tick_s)
         self.image_px = (int(image_px[0]), int(image_px[1]))
         pr.image_header(*self.image_px)  # refuses a size the header cannot carry
@@ -73,25 +73,14 @@ class EpuckEmulator:
         self._bin_skip = False
         self._bin_cmd: str | None = None
         self._bin_args = bytearray()
-        self._cond = threading.Condition()
         self._cut: float | None = None  # stall [s] after half of the next reply
         self._held: bytearray | None = None  # what waits while the line is held
         self.cuts = 0  # replies cut so far
-        self._loop = TickLoop(self.port, self.tick_s, self._on_bytes, self._on_tick, "epuck-emulator")
 
-    @property
-    def path(self) -> str:
-        """The pty slave a driver opens."""
-        return self.port.path
-
-    def start(self) -> "EpuckEmulator":
-        """Greet and serve the pty on a thread (after one read of the backend, as the P2OS
-        emulator does, so the first answers are not late)."""
-        self.backend.read()
+    def _greet(self) -> None:
+        """Render the first image (its kernels compile or load too), then SerCom's WELCOME lines."""
         self.backend.camera_image()
         self.port.write(pr.WELCOME.encode("ascii"))
-        self._loop.start()
-        return self
 
     def cut_next_reply(self, stall_s: float = 0.7) -> None:
         """Send half of the next reply, then nothing for ``stall_s``, then the rest and
@@ -136,23 +125,6 @@ class EpuckEmulator:
             self._held += out[half:]  # type: ignore[operator]
             return
         self.port.write(out)
-
-    def stop(self) -> None:
-        """Stop serving, halt the backend and close the pty."""
-        self._loop.stop()
-        self.backend.set_velocity(0.0, 0.0)
-        self.port.close()
-
-    def __enter__(self) -> "EpuckEmulator":
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
-    def wait_until(self, pred, timeout_s: float) -> bool:
-        """Block until ``pred()`` holds (checked after every byte batch and tick) or the timeout."""
-        with self._cond:
-            return self._cond.wait_for(pred, timeout=timeout_s)
 
     @property
     def step_counts(self) -> tuple[int, int]:

@@ -28,18 +28,15 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from ais.drivers.base import Data, DeviceFailed, Request, RobotSpec, standard_requests
-from ais.drivers.camera_source import CameraBlobs
-from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options, open_camera
-from ais.drivers.geometry import position2d_geom, ranger_geom, ranger_of
+from ais.drivers.base import Data, DeviceFailed, RobotSpec
+from ais.drivers.hardware import HardwareRobot, SerialDriver, check_options
 from ais.drivers.p2os.emulator import P2OSEmulator
 from ais.drivers.p2os.link import P2OSError, P2OSLink
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.bodies import body_maker
 from ais.proto.codec import Body
-from ais.proto.common import DeviceAddr, Interface, Pose2d
+from ais.proto.common import DeviceAddr, Pose2d
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
-from ais.proto.sim import RobotInfo
 from ais.proto.sonar import SonarData
 
 log = logging.getLogger("ais.drivers.p2os")
@@ -51,50 +48,30 @@ _POSITION2D, _SONAR = body_maker(Position2dData), body_maker(SonarData)
 class P2OSRobot(HardwareRobot):
     """One Pioneer on one serial port, with an optional camera."""
 
+    driver_name = DRIVER_NAME
+    ranger_interface = "sonar"
+    data_period_s = SIP_PERIOD_S
+
     def __init__(self, spec: RobotSpec, options: Mapping[str, Any] | None,
                  link_options: Mapping[str, Any] | None = None) -> None:
         """Connect to the Pioneer on ``options['device']``; ``link_options`` are P2OSLink's
         timing keywords (tests: a shorter stall or retry)."""
         opts = check_options(DRIVER_NAME, options, {"device": str, "baud": int, "camera": str, "colors": str},
                              ("device",))
-        self.name = spec.name
-        self.description = d = spec.description
-        sonar = ranger_of(d, "sonar")
-        self.pos_addr = DeviceAddr(robot=self.name, interface=Interface.POSITION2D, index=0)
-        self.sonar_addr = DeviceAddr(robot=self.name, interface=Interface.SONAR, index=sonar.index)
-        self._geoms: dict[DeviceAddr, BaseModel] = {self.pos_addr: position2d_geom(d),
-                                                     self.sonar_addr: ranger_geom(sonar)}
+        sonar = self._describe(spec, opts)
+        d = self.description
         self.link = P2OSLink(opts["device"], baud=opts.get("baud"), axle_m=d.drive.axle_m,
                              max_speed_mps=d.drive.max_speed_mps, max_yaw_rate_radps=d.drive.max_yaw_rate_radps,
                              sonar_count=sonar.count, sonar_min_m=sonar.min_range_m, sonar_max_m=sonar.max_range_m,
                              **{k: v for k, v in (link_options or {}).items()})
-        self.camera: CameraBlobs | None = None
-        self.blob_addr: DeviceAddr | None = None
         self.link.connect()
         self._held_logged = False
-        try:
-            self.camera = open_camera(d, opts)
-        except BaseException:
-            self.link.close()
-            raise
-        if self.camera is not None:
-            idx = d.camera.blobfinder.index if d.camera is not None else 0
-            self.blob_addr = DeviceAddr(robot=self.name, interface=Interface.BLOBFINDER, index=idx)
+        self._start_camera(opts)
 
     @property
-    def robots(self) -> list[RobotInfo]:
-        """This Pioneer, reported with the p2os driver (so clients pick the real-robot profile)."""
-        devs = [self.pos_addr, self.sonar_addr] + ([self.blob_addr] if self.blob_addr is not None else [])
-        return [RobotInfo(name=self.name, platform=self.description.platform, driver=DRIVER_NAME, devices=devs)]
-
-    @property
-    def period_s(self) -> float:
-        """[s] the SIP cycle."""
-        return SIP_PERIOD_S
-
-    def command_type(self, addr: DeviceAddr) -> type[BaseModel] | None:
-        """position2d takes velocity commands; sonar and blobfinder none."""
-        return Position2dCmd if addr == self.pos_addr else None
+    def sonar_addr(self) -> DeviceAddr:
+        """The sonar array's address."""
+        return self.ranger_addr
 
     def _failed(self) -> str | None:
         fault = self.link.fault
@@ -153,17 +130,6 @@ class P2OSRobot(HardwareRobot):
     def set_odometry(self, pose: Pose2d) -> None:
         """Odometry reads ``pose`` from now on."""
         self.link.set_odometry(pose.x, pose.y, pose.yaw)
-
-    def requests(self, addr: DeviceAddr) -> dict[str, Request]:
-        """geom, motor_power, set_odom, reset_odom (position2d); geom (sonar)."""
-        return standard_requests(addr, geom=self.geom, set_motor_power=self.set_motor_power,
-                                 set_odometry=self.set_odometry)
-
-    def geom(self, addr: DeviceAddr) -> BaseModel:
-        """Geometry of position2d or sonar, from the robot description."""
-        if addr not in self._geoms:
-            raise ValueError(f"device {addr} has no geometry request")
-        return self._geoms[addr]
 
     def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The newest SIP's odometry and sonar (left out while the link is down), and the

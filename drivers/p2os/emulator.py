@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -47,10 +46,11 @@ from ais.drivers.p2os.packet import (
     frame,
 )
 from ais.drivers.p2os.params import MODELS, RobotParams
+from ais.drivers.hardware import EmulatedFirmware
 from ais.drivers.kinematics import normalize_angle
 from ais.drivers.p2os.sip import FLAG_MOTORS_ON, FLAG_SONARS_ON, Sip, encode_sip
 from ais.drivers.robot_backend import RobotBackend
-from ais.drivers.serial_pty import PtyPort, TickLoop, line_baud
+from ais.drivers.serial_pty import PtyPort, line_baud
 
 log = logging.getLogger("ais.drivers.p2os")
 
@@ -70,7 +70,7 @@ class EmulatorStats:
     wrong_baud_bytes: int = 0  # bytes that arrived while the line was at another rate
 
 
-class P2OSEmulator:
+class P2OSEmulator(EmulatedFirmware):
     """An emulated P2OS robot serving one pty; ``path`` is the port a driver opens."""
 
     def __init__(self, backend: RobotBackend, *, port: PtyPort | None = None, name: str = "ais-emulated",
@@ -78,8 +78,7 @@ class P2OSEmulator:
                  watchdog_s: float = 2.0, sonars_per_sip: int = 16, odom_origin_mm: tuple[int, int] = (0, 0),
                  battery_dv: int = 125, params: RobotParams | None = None, send_rotvel: bool = True,
                  host_baud: int | None = 9600) -> None:
-        self.backend = backend
-        self.port = port or PtyPort()
+        super().__init__(backend, port, sip_period_s, "p2os-emulator")
         self.ident = (name, robot_class, subclass)
         # An unknown subclass (to test the driver's refusal) counts as a p3dx-sh does.
         self.params = params or MODELS.get((robot_class.lower(), subclass.lower()), MODELS["pioneer", "p3dx-sh"])
@@ -92,7 +91,6 @@ class P2OSEmulator:
         self.battery_dv = int(battery_dv)
         self.stats = EmulatorStats()
         self.parser = PacketParser()
-        self._lock = threading.Condition()
         self._sync = 0  # handshake stage: 0..2 waiting for SYNCn, 3 synced
         self.is_open = False
         self.motors_on = False
@@ -106,40 +104,6 @@ class P2OSEmulator:
         self._emu_time = 0.0
         self._last_cmd = 0.0  # emulated time of the last good packet
         self._tripped = False
-        self._loop = TickLoop(self.port, self.sip_period_s, self._on_bytes, self._on_tick, "p2os-emulator")
-
-    @property
-    def path(self) -> str:
-        """The pty slave a driver opens."""
-        return self.port.path
-
-    def start(self) -> "P2OSEmulator":
-        """Serve the pty on a thread (after one read of the backend: a simulator's first
-        sample compiles or loads its kernels, which must not delay the first SIP)."""
-        self.backend.read()
-        self._loop.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop serving, halt the backend and close the pty."""
-        self._loop.stop()
-        self.backend.set_velocity(0.0, 0.0)
-        self.port.close()
-
-    def __enter__(self) -> "P2OSEmulator":
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
-    def wait_until(self, pred, timeout_s: float) -> bool:
-        """Block until ``pred()`` holds (checked after every packet and tick) or the timeout."""
-        with self._lock:
-            return self._lock.wait_for(pred, timeout=timeout_s)
-
-    def stall_link(self, seconds: float) -> None:
-        """Hold the line for ``seconds``: nothing is read and no SIP sent; the clock runs on."""
-        self._loop.hold_reads(seconds)
 
     def inject(self, raw: bytes) -> None:
         """Put raw bytes on the line towards the driver (tests: corrupted or cut packets)."""
@@ -162,10 +126,10 @@ class P2OSEmulator:
         if self._at_wrong_rate():
             self.stats.wrong_baud_bytes += len(data)
             return
-        with self._lock:
+        with self._cond:
             for pkt in self.parser.feed(data):
                 self._on_packet(pkt)
-            self._lock.notify_all()
+            self._cond.notify_all()
 
     def _reply(self, data: bytes) -> None:
         self.port.write(frame(data))
@@ -263,7 +227,7 @@ class P2OSEmulator:
     # ---- the robot's clock --------------------------------------------------------------
 
     def _on_tick(self) -> None:
-        with self._lock:
+        with self._cond:
             self.backend.advance(self.sip_period_s)
             self._emu_time += self.sip_period_s
             if (self.is_open and not self._tripped and self._emu_time - self._last_cmd >= self.watchdog_s - 1e-9):
@@ -278,7 +242,7 @@ class P2OSEmulator:
                 except OSError:  # the pty was closed under us (a test pulling the cable)
                     return
                 self.stats.sips += 1
-            self._lock.notify_all()
+            self._cond.notify_all()
 
     def _sip(self) -> Sip:
         r = self.backend.read()
