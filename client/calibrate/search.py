@@ -23,15 +23,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ais.client.controller.dotted import get_dotted
 from ais.client.controller.params import ControllerParams
+from ais.client.worker_pool import TaskFailed, WorkerPool
 
 SEED_BITS = 31
 SCREEN_STEP = math.log(4.0)  # log units: one knob a factor of 4 from the base, to see what moves e
@@ -105,74 +106,61 @@ class CalibrationResult:
     history: list[Candidate] = field(default_factory=list)
 
 
-_WORKER: list = []  # this process's TrialWorker: one server per process, reused for every trial
-
-
-def _run_one(job: tuple[str, str, int, ControllerParams, object, float | None, str]) -> tuple[float, bool]:
-    """One idiotypic trial on this process's lockstep server, rebuilt with the trial's seed
-    (as a fresh server built with that seed would run it): (e, completed)."""
-    from ais.client.experiment.runner import TrialTask, TrialWorker
+def _run_one(worker: Any, job: tuple[str, str, int, ControllerParams, object, float | None]) -> tuple[float, bool]:
+    """One idiotypic trial on this process's lockstep server (``worker``, a TrialWorker),
+    rebuilt with the trial's seed (as a fresh server built with that seed would run it):
+    (e, completed)."""
+    from ais.client.experiment.runner import TrialTask
     from ais.client.trial import TrialSpec
 
-    world, robot, seed, params, genes, max_time, transport = job
-    if not _WORKER or _WORKER[0].transport != transport:
-        while _WORKER:
-            _WORKER.pop().close()
-        _WORKER.append(TrialWorker(transport))
+    world, robot, seed, params, genes, max_time = job
     spec = TrialSpec(robot=robot, controller="idiotypic", genes=genes, params=params, seed=seed,
                      max_time_s=max_time, reset=False)
-    rec, _ = _WORKER[0].run(TrialTask(experiment="calibrate", world=world, pair=0, world_seed=seed, spec=spec,
-                                      genes_digest=""))
+    rec, _ = worker.run(TrialTask(experiment="calibrate", world=world, pair=0, world_seed=seed, spec=spec,
+                                  genes_digest=""))
     if rec.status != "ok":
         raise RuntimeError(f"calibration trial in {world} with seed {seed}: {rec.error}")
     return float(rec.idiotypic_difference_rate), bool(rec.completed)
 
 
-def close_worker() -> None:
-    """Close this process's server (a pool's process ends with it anyway)."""
-    while _WORKER:
-        _WORKER.pop().close()
-
-
 class TrialPool:
-    """Runs calibration trials in spawned worker processes, each with one server it reuses
-    (in its own process with ``transport`` "inproc", an aisd child process with "zenoh")."""
+    """Runs calibration trials on ``workers`` worker processes (a WorkerPool), each with one
+    server it reuses (in its own process with ``transport`` "inproc", an aisd child process
+    with "zenoh"); one worker runs them in this process."""
 
     def __init__(self, workers: int, transport: str = "inproc") -> None:
+        from ais.client.experiment.runner import TrialWorker
+
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.workers = workers
         self.transport = transport
-        self._pool = mp.get_context("spawn").Pool(workers) if workers > 1 else None
+        self._pool = WorkerPool(workers, TrialWorker, (transport,))
 
     def map(self, jobs: list) -> list[tuple[float, bool]]:
-        """Results in the order of jobs."""
-        if self._pool is None:
-            return [_run_one(j) for j in jobs]
-        return self._pool.map(_run_one, jobs, chunksize=1)
+        """Results in the order of jobs; a trial's error is raised as the trial raised it."""
+        try:
+            return list(self._pool.imap(_run_one, jobs))
+        except TaskFailed as exc:  # the trial's own exception, with the worker's traceback as its cause
+            raise exc.error from exc.error.__cause__
 
     def close(self) -> None:
         """Stop the workers (and this process's server, if trials ran here)."""
-        close_worker()
-        if self._pool is not None:
-            self._pool.close()
-            self._pool.join()
-            self._pool = None
+        self._pool.close()
 
     def __enter__(self) -> "TrialPool":
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        close_worker()
-        if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
-            self._pool = None
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self._pool.close()
+        else:
+            self._pool.abort()
 
 
 def measure(params: ControllerParams, spec: CalibrationSpec, genes: object, pool: TrialPool) -> tuple[float, list[float], int]:
     """Mean e, per-trial e and completions of the calibration trials with these params."""
-    jobs = [(w, spec.robot, s, params, genes, spec.max_time_s, pool.transport) for w, s in spec.trials()]
+    jobs = [(w, spec.robot, s, params, genes, spec.max_time_s) for w, s in spec.trials()]
     out = pool.map(jobs)
     es = [e for e, _ in out]
     return float(np.mean(es)), es, sum(int(c) for _, c in out)

@@ -19,15 +19,16 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
 import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from ais.client.calibrate.turning import CalibrationError
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.params import ControllerParams
 from ais.client.controller.profile import RobotProfile
+from ais.client.worker_pool import TaskFailed, WorkerPool
 
 SEED_BITS = 31
 DEFAULT_TAU1_M = (0.15, 0.20, 0.25, 0.30, 0.40, 0.50)
@@ -82,34 +83,24 @@ class ThresholdCandidate:
                 f" {self.contacts:.1f} contacts a trial, median {self.median_time_s:.0f} s")
 
 
-_WORKER: list = []
-
-
-def _run_seed(job: tuple) -> list[TrialOutcome]:
-    """Every candidate's idiotypic trial on one (world, seed), on this process's lockstep server:
-    the seed's layout is built once for all of them."""
-    from ais.client.experiment.runner import TrialTask, TrialWorker
+def _run_seed(worker: Any, job: tuple) -> list[TrialOutcome]:
+    """Every candidate's idiotypic trial on one (world, seed), on this process's lockstep server
+    (``worker``, a TrialWorker): the seed's layout is built once for all of them."""
+    from ais.client.experiment.runner import TrialTask
     from ais.client.trial import TrialSpec
 
-    world, robot, seed, profiles, params, genes, transport = job
-    if not _WORKER:
-        _WORKER.append(TrialWorker(transport))
+    world, robot, seed, profiles, params, genes = job
     out = []
     for profile in profiles:
         spec = TrialSpec(robot=robot, controller="idiotypic", genes=genes, params=params, profile=profile,
                          seed=seed, reset=False)
-        rec, _ = _WORKER[0].run(TrialTask(experiment="calibrate-transfer", world=world, pair=0, world_seed=seed,
-                                          spec=spec, genes_digest=""))
+        rec, _ = worker.run(TrialTask(experiment="calibrate-transfer", world=world, pair=0, world_seed=seed,
+                                      spec=spec, genes_digest=""))
         if rec.status != "ok":
             raise CalibrationError(f"calibration trial in {world} with seed {seed}: {rec.error}")
         out.append(TrialOutcome(world=world, seed=seed, completed=bool(rec.completed), time_s=float(rec.time_s),
                                 contacts=int(rec.contacts), collisions=int(rec.collisions)))
     return out
-
-
-def _close_worker() -> None:
-    while _WORKER:
-        _WORKER.pop().close()
 
 
 def search_thresholds(
@@ -129,6 +120,8 @@ def search_thresholds(
     progress: Callable[[str], None] | None = None,
 ) -> tuple[ThresholdCandidate, list[ThresholdCandidate]]:
     """The best admissible candidate and every one measured (see the module doc)."""
+    from ais.client.experiment.runner import TrialWorker
+
     if profile.distance.reading != "range_m":
         raise CalibrationError(f"profile {profile.name}: thresholds are searched in metres; its distance reading"
                                f" is {profile.distance.reading!r}")
@@ -138,21 +131,17 @@ def search_thresholds(
     trials = [(w, transfer_seed(seed, w, k)) for w in worlds for k in range(runs)]
     profiles = [profile.with_overrides(**{"distance.obstacle_threshold": t1, "distance.collision_threshold": t2})
                 for t1, t2 in grid]
-    jobs = [(w, robot, s, profiles, params, genes, transport) for w, s in trials]
-    pool = mp.get_context("spawn").Pool(workers) if workers > 1 else None
-    try:
-        results = pool.imap(_run_seed, jobs, chunksize=1) if pool is not None else map(_run_seed, jobs)
-        per_seed: list[list[TrialOutcome]] = []
-        for (w, s), outs in zip(trials, results):
-            per_seed.append(outs)
-            if progress:
-                progress(f"[{len(per_seed)}/{len(trials)}] {w} seed {s}: {sum(o.completed for o in outs)} of"
-                         f" {len(outs)} candidates completed")
-    finally:
-        _close_worker()
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+    jobs = [(w, robot, s, profiles, params, genes) for w, s in trials]
+    per_seed: list[list[TrialOutcome]] = []
+    with WorkerPool(workers, TrialWorker, (transport,)) as pool:
+        try:
+            for (w, s), outs in zip(trials, pool.imap(_run_seed, jobs)):
+                per_seed.append(outs)
+                if progress:
+                    progress(f"[{len(per_seed)}/{len(trials)}] {w} seed {s}: {sum(o.completed for o in outs)} of"
+                             f" {len(outs)} candidates completed")
+        except TaskFailed as exc:  # the trial's own exception, with the worker's traceback as its cause
+            raise exc.error from exc.error.__cause__
     candidates = [ThresholdCandidate(tau1=t1, tau2=t2, trials=[outs[i] for outs in per_seed])
                   for i, (t1, t2) in enumerate(grid)]
     if progress:

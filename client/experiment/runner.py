@@ -8,23 +8,17 @@ seed)``; a task of another world replaces the server (a server serves one world)
 plan's world-major order makes rare. A trial's result depends only on its task, so which
 worker ran it, what it ran before and whether the run was resumed do not change it.
 
-Local workers are ``spawn`` processes (never fork: Zenoh sessions do not survive a fork) fed
-through a queue; with one worker the trials run in this process. With a Dask scheduler the
-tasks are submitted to the cluster and every Dask worker thread keeps its own TrialWorker.
+Local workers are the processes of a :class:`~ais.client.worker_pool.WorkerPool` (``spawn``,
+each with its TrialWorker); with one worker the trials run in this process. With a Dask
+scheduler the tasks are submitted to the cluster and every Dask worker thread keeps its own
+TrialWorker.
 Either way the results come back to the one process that writes the database.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-import multiprocessing as mp
-import os
-import queue
-import signal
-import threading
 import time
-import traceback
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from importlib import metadata
@@ -32,9 +26,9 @@ from typing import Any
 
 from ais.client.experiment.store import TrialRecord
 from ais.client.trial import TrialSpec, run_trial
+from ais.client.worker_pool import TaskFailed, WorkerDied, WorkerPool
 
 TRAJECTORY_STEP_S = 1.0  # [s] stored trajectory: one point per this much simulated time, and the last
-_POLL_S = 1.0
 _IN_FLIGHT = 2  # tasks queued per local worker at a time
 _START_TRIES = 3  # server starts per world before the trial counts as an error
 
@@ -178,111 +172,31 @@ def _world_map(client: Any) -> dict[str, Any] | None:
 
 # ---- local workers -----------------------------------------------------------------------
 
-def _orphan_watch(parent: Any) -> None:
-    """End this worker as soon as the runner is gone, even in the middle of a trial.
-
-    Nobody would store what it runs. ``os._exit`` skips the Zenoh session's shutdown, which
-    cannot hang then, and the worker's aisd stops by itself once its parent has exited.
-    """
-    while parent.is_alive():
-        time.sleep(0.5)
-    os._exit(0)
-
-
-def _worker_main(jobs: "mp.Queue", results: "mp.Queue", transport: str = "inproc") -> None:
-    """Worker process: run tasks until the None sentinel or until the parent is gone."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    parent = mp.parent_process()
-    if parent is not None:
-        threading.Thread(target=_orphan_watch, args=(parent,), name="orphan-watch", daemon=True).start()
-    worker = TrialWorker(transport)
-    try:
-        while True:
-            try:
-                task = jobs.get(timeout=_POLL_S)
-            except queue.Empty:
-                if parent is not None and not parent.is_alive():
-                    break  # the runner was killed: nobody would store what we run
-                continue
-            if task is None or (parent is not None and not parent.is_alive()):
-                break  # done, or the runner was killed with tasks still queued
-            try:
-                results.put(("ok", worker.run(task)))
-            except BaseException as exc:  # a bug outside the trial: report it, then stop
-                results.put(("crash", (task.key, f"{type(exc).__name__}: {exc}", traceback.format_exc())))
-                break
-    finally:
-        worker.close()
+def _run_on(worker: TrialWorker, task: TrialTask) -> Outcome:
+    """One task on a pool process's TrialWorker (a module function: the pool pickles it)."""
+    return worker.run(task)
 
 
 def run_local(tasks: Sequence[TrialTask], workers: int, transport: str = "inproc") -> Iterator[Outcome]:
     """Run the tasks on ``workers`` local workers; yields each outcome as it finishes."""
     if workers < 1:
         raise ValueError(f"--workers {workers}: must be >= 1")
-    if workers == 1 or len(tasks) <= 1:
-        worker = TrialWorker(transport)
+    n = 1 if len(tasks) <= 1 else min(workers, len(tasks))
+    # A few tasks in flight per worker, not all of them: what is queued is lost work when the
+    # run stops.
+    with WorkerPool(n, TrialWorker, (transport,)) as pool:
+        done = 0
         try:
-            for t in tasks:
-                yield worker.run(t)
-        finally:
-            worker.close()
-        return
-    ctx = mp.get_context("spawn")
-    jobs, results = ctx.Queue(), ctx.Queue()
-    procs = [ctx.Process(target=_worker_main, args=(jobs, results, transport), daemon=True)
-             for _ in range(min(workers, len(tasks)))]
-    for p in procs:
-        p.start()
-    todo = iter(tasks)
-    try:
-        # A few tasks in flight per worker, not all of them: what is queued is lost work when
-        # the run stops, and a full pipe with no reader would block this process at exit.
-        for t in itertools.islice(todo, _IN_FLIGHT * len(procs)):
-            jobs.put(t)
-        left = len(tasks)
-        while left:
-            try:
-                kind, payload = results.get(timeout=_POLL_S)
-            except queue.Empty:
-                dead = [p for p in procs if not p.is_alive()]
-                if dead:
-                    raise RuntimeError(f"a trial worker died (exit code {dead[0].exitcode}); {left} trials not run:"
-                                       " rerun the same command to resume") from None
-                continue
-            if kind == "crash":
-                key, msg, tb = payload
-                err = RuntimeError(f"trial worker failed on {key}: {msg}")
-                err.add_note(tb)
-                raise err
-            left -= 1
-            nxt = next(todo, None)
-            if nxt is not None:
-                jobs.put(nxt)
-            yield payload
-    finally:
-        _stop(procs, jobs, results)
-
-
-def _stop(procs: list, jobs: "mp.Queue", results: "mp.Queue") -> None:
-    try:  # tasks not yet taken are dropped: a resumed run will do them
-        while True:
-            jobs.get_nowait()
-    except (queue.Empty, OSError, ValueError):
-        pass
-    for _ in procs:
-        try:
-            jobs.put(None)
-        except (OSError, ValueError):
-            pass
-    deadline = time.monotonic() + 20
-    for p in procs:
-        p.join(timeout=max(0.1, deadline - time.monotonic()))
-        if p.is_alive():  # stuck in a dead server's call: last resort
-            p.terminate()
-            p.join(timeout=5)
-    for q in (jobs, results):
-        q.cancel_join_thread()  # whatever is still in a pipe nobody reads is not waited for
-        q.close()
+            for _, outcome in pool.unordered(_run_on, tasks, in_flight=_IN_FLIGHT * n):
+                done += 1
+                yield outcome
+        except WorkerDied as exc:
+            raise RuntimeError(f"a trial worker died (exit code {exc.exit_code}); {len(tasks) - done} trials"
+                               " not run: rerun the same command to resume") from None
+        except TaskFailed as exc:  # a bug outside the trial (TrialWorker.run records the trial's own)
+            err = RuntimeError(f"trial worker failed on {exc.item.key}: {exc.reason}")
+            err.add_note(exc.remote_traceback)
+            raise err from None
 
 
 # ---- the Dask path -----------------------------------------------------------------------
