@@ -21,6 +21,7 @@ from typing import Annotated
 
 from pydantic import Field
 
+from ais.proto.bodies import body_maker
 from ais.proto.codec import Body, pack, register
 from ais.proto.common import DeviceAddr, Lax, Message, Point, Pose2d, Quad
 
@@ -93,23 +94,34 @@ class Frame(Message):
     )
 
 
+_CLOCK, _FRAME, _STEP = body_maker(Clock), body_maker(Frame), body_maker(StepReq)
+
+
 def frame_payload(clock: bytes, data: dict[str, bytes]) -> bytes:
     """``encode(Frame(clock=clock, data=data))``, without the model round trip (once a step)."""
-    return pack(Frame, {"clock": clock, "data": data})
+    return pack(Frame, _FRAME(clock=clock, data=data))
+
+
+def clock_body(
+    time_s: float, seq: int, step_id: int, tasks: dict[str, Body], control: dict[str, str], refused: str = "",
+    faults: dict[str, str] | None = None,
+) -> Body:
+    """A Clock body from TaskState bodies, without the model round trip (once a step)."""
+    return _CLOCK(time_s=time_s, seq=seq, step_id=step_id, tasks=tasks, control=control, refused=refused,
+                  faults=faults or {})
 
 
 def clock_payload(
     time_s: float, seq: int, step_id: int, tasks: dict[str, Body], control: dict[str, str], refused: str = "",
     faults: dict[str, str] | None = None,
 ) -> bytes:
-    """``encode(Clock(...))`` from TaskState bodies, without the model round trip (once a step)."""
-    return pack(Clock, {"time_s": time_s, "seq": seq, "step_id": step_id, "tasks": tasks, "control": control,
-                        "refused": refused, "faults": faults or {}})
+    """``encode(Clock(...))`` from TaskState bodies (:func:`clock_body`, packed)."""
+    return pack(Clock, clock_body(time_s, seq, step_id, tasks, control, refused, faults))
 
 
 def step_payload(step_id: int, commands: dict[str, bytes]) -> bytes:
     """``encode(StepReq(step_id=step_id, commands=commands))`` for a step_id >= 1 (once a step)."""
-    return pack(StepReq, {"step_id": step_id, "commands": commands})
+    return pack(StepReq, _STEP(step_id=step_id, commands=commands))
 
 
 @register("sim.info_req")

@@ -40,6 +40,7 @@ from ais.proto.sim import (
     TimeMode,
     WorldInfo,
     WorldMap,
+    clock_body,
     clock_payload,
     frame_payload,
 )
@@ -103,8 +104,8 @@ class StepOut:
 
     def clock_body(self) -> Body:
         """The Clock body of this step (a copy of the control map: the table changes later)."""
-        return {"time_s": self.time_s, "seq": self.seq, "step_id": self.step_id, "tasks": self.tasks,
-                "control": dict(self.control), "refused": self.refused, "faults": self.faults}
+        return clock_body(self.time_s, self.seq, self.step_id, self.tasks, dict(self.control), self.refused,
+                          self.faults)
 
     def clock(self) -> bytes:
         """The Clock payload of this step."""
