@@ -158,9 +158,9 @@ class EmulatedFirmware:
     """What an emulated robot firmware does alike whatever its protocol: it serves one pty
     (``path`` is the port a driver opens) on a :class:`~ais.drivers.serial_pty.TickLoop`,
     answering bytes as they come (:meth:`_on_bytes`) and running the robot's clock every
-    ``period_s`` (:meth:`_on_tick`), both under one condition ``_cond`` that
-    :meth:`wait_until` waits on; stopping halts the backend. Used as a context manager, it
-    serves inside the ``with``."""
+    ``period_s`` (:meth:`_on_tick`); a subclass does both holding the condition ``_cond`` and
+    notifies it, which :meth:`wait_until` waits on. Stopping halts the backend. Used as a
+    context manager, it serves inside the ``with``."""
 
     def __init__(self, backend: "RobotBackend", port: PtyPort | None, period_s: float, thread_name: str) -> None:
         self.backend = backend
@@ -206,9 +206,11 @@ class EmulatedFirmware:
         self._loop.hold_reads(seconds)
 
     def _on_bytes(self, data: bytes) -> None:
+        """Answer what the driver sent (the protocol's part)."""
         raise NotImplementedError
 
     def _on_tick(self) -> None:
+        """One period of the robot's clock (the protocol's part)."""
         raise NotImplementedError
 
 
