@@ -205,12 +205,17 @@ class WorkerPool(Generic[S]):
         raise TaskFailed(item, exc) from exc
 
     def _dead_exit_code(self) -> int | None:
-        # The executor terminates the other workers once one dies (SIGTERM): prefer another code.
-        codes = [p.exitcode for p in self._procs.values() if p.exitcode is not None]
-        for code in codes:
-            if code != -signal.SIGTERM:
-                return code
-        return codes[0] if codes else None
+        # The executor terminates the other workers once one dies (SIGTERM): prefer another
+        # code. Its thread may be reaping the dead one right now (then exitcode reads None for
+        # a moment): wait a little for the codes.
+        deadline = time.monotonic() + 2.0
+        while True:
+            codes = [p.exitcode for p in self._procs.values()]
+            known = [c for c in codes if c is not None]
+            other = [c for c in known if c != -signal.SIGTERM]
+            if other or (known and len(known) == len(codes)) or time.monotonic() > deadline:
+                return other[0] if other else (known[0] if known else None)
+            time.sleep(0.05)
 
     def close(self) -> None:
         """Let the workers finish what is queued, close their objects and exit; wait for them."""
