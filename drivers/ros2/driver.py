@@ -33,12 +33,14 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
-from ais.drivers.base import DeviceFailed, Driver, HostedDriver, Request, RobotSpec, standard_requests
+from ais.drivers.base import Data, DeviceFailed, Driver, HostedDriver, Request, RobotSpec, standard_requests
 from ais.drivers.description import RangerSpec
 from ais.drivers.geometry import position2d_geom, ranger_geom
 from ais.drivers.hardware import check_options
-from ais.proto.codec import Body, from_body
-from ais.proto.common import DeviceAddr, Interface, Pose2d, Stamp
+from ais.drivers.kinematics import clamp_setpoint
+from ais.proto.bodies import body_maker
+from ais.proto.codec import Body
+from ais.proto.common import DeviceAddr, Interface, Pose2d
 from ais.proto.ir import IrData
 from ais.proto.position2d import MotorState, Position2dCmd, Position2dData
 from ais.proto.ros2 import messages as m
@@ -51,6 +53,7 @@ from ais.proto.transport import open_session, session_config
 log = logging.getLogger("ais.drivers.ros2")
 DRIVER_NAME = "ros2"
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"  # rmw_zenohd's default listen port (rmw_zenoh docs/design.md)
+_POSITION2D, _SONAR, _IR = body_maker(Position2dData), body_maker(SonarData), body_maker(IrData)
 
 
 @dataclass
@@ -224,10 +227,9 @@ class Ros2Robots(HostedDriver):
         if reason is not None and not (msg.vx == 0.0 and msg.va == 0.0):  # a stop always goes out
             raise DeviceFailed(reason)
         drive = r.spec.description.drive
+        vx, va = clamp_setpoint(msg.vx, msg.va, drive.max_speed_mps, drive.max_yaw_rate_radps, who=str(addr))
         on = r.motors and msg.state is MotorState.ON
-        vx = max(-drive.max_speed_mps, min(drive.max_speed_mps, msg.vx)) if on else 0.0
-        va = max(-drive.max_yaw_rate_radps, min(drive.max_yaw_rate_radps, msg.va)) if on else 0.0
-        self._send(r, vx, va)
+        self._send(r, vx if on else 0.0, va if on else 0.0)
 
     def _motor_power(self, r: _Robot, on: bool) -> None:
         r.motors = on
@@ -256,30 +258,24 @@ class Ros2Robots(HostedDriver):
         except Exception as exc:
             log.warning("ros2 driver: releasing %s: %s", addr, exc)
 
-    def sample_bodies(self, stamp: Stamp) -> dict[DeviceAddr, tuple[type[BaseModel], Body]]:
+    def sample(self, stamp: Body) -> dict[DeviceAddr, Data]:
         """The newest odometry (with the set_odom offset) and ranges, leaving failed devices out."""
-        s = {"time_s": stamp.time_s, "seq": stamp.seq}
         failed = self.faults()
-        out: dict[DeviceAddr, tuple[type[BaseModel], Body]] = {}
+        out: dict[DeviceAddr, Data] = {}
         with self._lock:
             for r in self._robots:
                 if r.pos not in failed and r.odom is not None:
                     x, y, a = _compose(r.offset, *r.odom[:3])
-                    out[r.pos] = (Position2dData, {"stamp": s, "px": x, "py": y, "pa": a, "vx": r.odom[3],
-                                                   "vy": r.odom[4], "va": r.odom[5], "stall": False})
+                    out[r.pos] = (Position2dData, _POSITION2D(stamp=stamp, px=x, py=y, pa=a, vx=r.odom[3],
+                                                              vy=r.odom[4], va=r.odom[5], stall=False))
                 for g in r.rangers:
                     if g.addr not in failed:
                         ranges = g.ranges.tolist()
-                        body = {"stamp": s, "ranges": ranges}
                         if g.addr.interface is Interface.IR:
-                            out[g.addr] = (IrData, {**body, "raw": ranges})
+                            out[g.addr] = (IrData, _IR(stamp=stamp, ranges=ranges, raw=ranges))
                         else:
-                            out[g.addr] = (SonarData, body)
+                            out[g.addr] = (SonarData, _SONAR(stamp=stamp, ranges=ranges))
         return out
-
-    def sample(self, stamp: Stamp) -> dict[DeviceAddr, BaseModel]:
-        """:meth:`sample_bodies`, validated."""
-        return {a: from_body(cls, body) for a, (cls, body) in self.sample_bodies(stamp).items()}
 
     def close(self) -> None:
         """Stop every base (zero Twist), undeclare the node, close the session."""
