@@ -110,4 +110,8 @@ def test_abort_drops_queued_tasks_and_ends_running_ones_after_the_grace() -> Non
     t0 = time.monotonic()
     pool.abort()
     assert time.monotonic() - t0 < 10  # not the 60 s tasks, nor the queued ones
-    assert all(not p.is_alive() for p in pool._procs.values())
+    # The executor's thread reaps its workers too: is_alive() may read True for a moment.
+    deadline = time.monotonic() + 5
+    while any(p.is_alive() for p in pool._procs.values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(p.is_alive() for p in pool._procs.values())
