@@ -21,15 +21,17 @@ from ais.drivers.sim.world_build import BACK_GAP_M, BACK_OVERHANG_M, build_layou
 from ais.drivers.sim.world_file import WorldFileError, builtin_worlds, load_world
 
 BUILTIN = sorted(builtin_worlds())
-MAZES = [n for n in BUILTIN if load_world(n).task.kind == "reach_zone"]
+# Mazes: reach-zone worlds with door signs (T1, the empty floor of the turning tests, has none).
+MAZES = [n for n in BUILTIN if load_world(n).task.kind == "reach_zone" and load_world(n).markers]
 # Mazes whose door signs are in sight from everywhere (B1); in W1, W2 and E the robot must
 # search for them (tests/drivers/test_sim_world_tasks.py).
 SIGNPOSTED = ["B1"]
-SEEDED = ["W3", "W4"]
+SEEDED = ["W3", "W4", "C1", "C2"]
 
 
 def test_builtin_names() -> None:
-    assert {"W1", "W2", "W3", "W4", "E", "B1"} <= set(BUILTIN)
+    assert {"W1", "W2", "W3", "W4", "E", "B1", "C1", "C2", "T1"} <= set(BUILTIN)
+    assert set(MAZES) == {"W1", "W2", "E", "B1"}
     assert load_world("w2").name == "W2"  # names are case-insensitive
     for name, path in builtin_worlds().items():
         assert path.suffix == ".toml" and path.is_file(), name
