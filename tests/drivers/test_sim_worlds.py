@@ -272,8 +272,10 @@ def test_same_seed_same_layout(name: str) -> None:
     assert not (a.segments.shape == c.segments.shape and np.allclose(a.segments, c.segments))
 
 
-@pytest.mark.parametrize("name", SEEDED)
-@pytest.mark.parametrize("seed", range(6))
+# Six seeds of the experiment worlds, two of the calibration worlds (whose dense placement
+# costs seconds a layout).
+@pytest.mark.parametrize("name, seed", [(w, s) for w in ("W3", "W4") for s in range(6)]
+                         + [(w, s) for w in ("C1", "C2") for s in range(2)])
 def test_seeded_layout_keeps_clearances(name: str, seed: int) -> None:
     world = load_world(name)
     r = world.random
