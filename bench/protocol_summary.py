@@ -23,6 +23,11 @@ def _f(v, d: int = 1) -> str:
     return "-" if v is None else f"{v:.{d}f}"
 
 
+def _n(v) -> str:
+    """A median of counts: whole numbers without decimals, halves with one."""
+    return "-" if v is None else f"{v:g}"
+
+
 def _p(v) -> str:
     return "-" if v is None else "<.001" if v < 0.001 else f"{v:.3f}"
 
@@ -35,7 +40,7 @@ def _figures(db: Path) -> dict[str, dict]:
     for r in table4(trials):
         w = r["world"]
         i, rl = t3[(w, "idiotypic")], t3[(w, "rl")]
-        out[w] = {"ci": _f(i["collisions_median"], 1).replace(".0", ""), "cr": _f(rl["collisions_median"], 1).replace(".0", ""),
+        out[w] = {"ci": _n(i["collisions_median"]), "cr": _n(rl["collisions_median"]),
                   "fi": _f(i["fail_percent"], 0), "fr": _f(rl["fail_percent"], 0),
                   "pt": _p(r["p_time"]), "at": _f(r["a_time"], 2), "ac": _f(r["a_collisions"], 2)}
     return out

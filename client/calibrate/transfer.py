@@ -30,10 +30,19 @@ from ais.client.calibrate.thresholds import (
     search_thresholds,
 )
 from ais.client.calibrate.grouping import GROUPINGS, group_by_position
-from ais.client.calibrate.turning import CalibrationError, ZetaResult, match_zeta, run_turns, test_wheels, turn_ratio
+from ais.client.calibrate.turning import (
+    CalibrationError,
+    ZetaResult,
+    check_turned,
+    match_zeta,
+    run_turns,
+    test_wheels,
+    turn_ratio,
+)
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.params import ControllerParams
 from ais.client.controller.profile import RobotProfile
+from ais.client.trial.bind import pick_robot
 
 ProgressFn = Callable[[str], None]
 
@@ -73,11 +82,10 @@ class TransferResult:
 
 
 def _turns(client, robot: str, profile: RobotProfile, plan: TransferPlan):
-    """A function zeta -> the robot's turning tests, holding its base meanwhile."""
+    """A function zeta -> the robot's turning tests, holding its base meanwhile (``robot``:
+    its name on the server)."""
     from ais.client import Position2dProxy
-    from ais.client.trial.bind import pick_robot
 
-    robot = pick_robot(client.world_info(), robot).name
     Position2dProxy(client, robot=robot).take_control()
 
     def run(zeta: float, wheels):
@@ -89,10 +97,8 @@ def _turns(client, robot: str, profile: RobotProfile, plan: TransferPlan):
 def _ranger_poses(client, robot: str, profile: RobotProfile):
     """The poses of the profile's distance sensors, as the server describes them."""
     from ais.client import IrProxy, SonarProxy
-    from ais.client.trial.bind import pick_robot
 
-    name = pick_robot(client.world_info(), robot).name
-    proxy = (SonarProxy if profile.distance.interface == "sonar" else IrProxy)(client, robot=name,
+    proxy = (SonarProxy if profile.distance.interface == "sonar" else IrProxy)(client, robot=robot,
                                                                                index=profile.distance.index)
     return proxy.request_geom().poses
 
@@ -117,10 +123,9 @@ def calibrate_transfer(base: RobotProfile, genes: GeneticSequence, params: Contr
     if plan.grouping not in GROUPINGS:
         raise CalibrationError(f"grouping {plan.grouping!r}: choose from {', '.join(GROUPINGS)}")
     with open_embedded(plan.floor, [plan.source_robot], seed=plan.seed, transport=plan.transport) as src:
-        source = _turns(src.client, plan.source_robot, src_profile, plan)(src_profile.transfer.zeta, wheels)
-        source_poses = _ranger_poses(src.client, plan.source_robot, src_profile)
-    from ais.client.calibrate.turning import check_turned
-
+        src_name = pick_robot(src.client.world_info(), plan.source_robot).name
+        source = _turns(src.client, src_name, src_profile, plan)(src_profile.transfer.zeta, wheels)
+        source_poses = _ranger_poses(src.client, src_name, src_profile)
     check_turned(source, f"source {plan.source_robot} in {plan.floor}")
     say(f"source {plan.source_robot} in {plan.floor}: turned {sum(abs(t.turned_rad) for t in source):.1f} rad in all")
     if plan.connect is not None:
@@ -131,9 +136,10 @@ def calibrate_transfer(base: RobotProfile, genes: GeneticSequence, params: Contr
         where = f"{plan.target_robot} in {plan.floor} (simulated)"
     with target_cm as target:
         client = getattr(target, "client", target)
-        turn = _turns(client, plan.target_robot, base, plan)
+        target_name = pick_robot(client.world_info(), plan.target_robot).name
+        turn = _turns(client, target_name, base, plan)
         zeta = match_zeta(lambda z: turn_ratio(source, turn(z, wheels), f"target {where}"), progress=say)
-        target_poses = _ranger_poses(client, plan.target_robot, base)
+        target_poses = _ranger_poses(client, target_name, base)
     today = _dt.date.today().isoformat()
     provenance = dict(base.provenance)
     if plan.grouping == "position":

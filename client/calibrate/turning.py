@@ -6,8 +6,7 @@ of turn per unit wheel speed difference as the epuck", found "by repeated trial 
 Here that criterion is measured. A turning test drives one wheel pair (L, R) [psi/s] through
 equations (7) and (8) for ``drive_s``, stops, waits ``settle_s``, and reads the heading turned
 from odometry alone (position2d yaw), so it runs on a real robot on a clear floor as well as in
-the simulator. The wheel-rotation difference commanded, (R - L) psi drive_s [rad],
-turns an ideal e-puck by r_e / a_e = 0.394 of it.
+the simulator.
 
 The source (the e-puck, zeta 1) and the target run the same wheel pairs, those the genes turn
 with. zeta is where the median over the pairs of the target's angle over the source's is 1:
@@ -17,6 +16,7 @@ a first step zeta = 1 / ratio(1), then secant steps until the ratio is 1 within 
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -40,13 +40,6 @@ class TurnTest:
     zeta: float
     drive_s: float  # [s] of commanded turning
     turned_rad: float  # heading change by odometry, drive and settle [rad]
-
-    @property
-    def wheel_difference_rad(self) -> float:
-        """(R - L) psi drive_s: the wheel-rotation difference commanded [rad]."""
-        from ais.client.controller.profile import PSI_RAD
-
-        return (self.wheels.right - self.wheels.left) * PSI_RAD * self.drive_s
 
 
 def test_wheels(genes: GeneticSequence) -> list[Wheels]:
@@ -126,13 +119,11 @@ def turn_ratio(source: Sequence[TurnTest], target: Sequence[TurnTest], what: str
     be matched by any zeta, and a mean over them would drive zeta up for all the others.
     """
     check_turned(target, what)
-    pairs = [(t.turned_rad / s.turned_rad) for s, t in zip(source, target, strict=True)
-             if abs(s.turned_rad) >= MIN_TURN_RAD]
-    if not pairs:
+    ratios = [t.turned_rad / s.turned_rad for s, t in zip(source, target, strict=True)
+              if abs(s.turned_rad) >= MIN_TURN_RAD]
+    if not ratios:
         raise CalibrationError(f"{what}: no source turn of at least {MIN_TURN_RAD} rad to compare with")
-    pairs.sort()
-    n = len(pairs)
-    r = pairs[n // 2] if n % 2 else 0.5 * (pairs[n // 2 - 1] + pairs[n // 2])
+    r = statistics.median(ratios)
     if r <= 0:
         raise CalibrationError(f"{what}: the robot turned against the commanded direction (median ratio {r:.3f})")
     return r
