@@ -56,6 +56,20 @@ class BodySpec(_Spec):
         return max(xs) - min(xs), max(ys) - min(ys)
 
 
+class OdometryErrorSpec(_Spec):
+    """A constant proportional error of the integrated odometry, drawn per robot when it is built.
+
+    Each factor is uniform in [-E, E]: the odometric distance is the true one times (1 + e_lin),
+    the odometric turn the true one times (1 + e_ang); the robot's true motion is unchanged.
+    This is MobileSim's ``odom_error`` in its ``random_init`` mode (reedhedges/AMRISim @26e07b9,
+    stage/src/model_position.c, ``stg_position_choose_new_random_odom_error`` and the
+    ``vel->x * dt * (1.0 + data->integration_error.x)`` integration), in m per m and rad per rad.
+    """
+
+    linear: float = Field(0.0, ge=0, lt=1, description="E of the distance factor [m/m]")
+    angular: float = Field(0.0, ge=0, lt=1, description="E of the turn factor [rad/rad]")
+
+
 class DriveSpec(_Spec):
     """Differential drive: wheel geometry and the velocity bounds the driver enforces."""
 
@@ -64,6 +78,7 @@ class DriveSpec(_Spec):
     axle_m: float = Field(gt=0, description="distance between the wheels")
     max_speed_mps: float = Field(gt=0)
     max_yaw_rate_degps: float = Field(gt=0)
+    odometry_error: OdometryErrorSpec = OdometryErrorSpec()
 
     @property
     def max_yaw_rate_radps(self) -> float:
@@ -72,11 +87,26 @@ class DriveSpec(_Spec):
 
 
 class NoiseSpec(_Spec):
-    """Stage's ranger noise model: sd of range = const + proportional * range; angular sd."""
+    """Ranger noise, added to every reading that has an echo (none at max range).
+
+    Either Stage's Gaussian model (sd of range = const + proportional * range; angular sd of
+    each ray's direction) or MobileSim's uniform one: an error drawn uniformly in
+    [-range_uniform_m, +range_uniform_m] (MobileRobots' simulator, reedhedges/AMRISim @26e07b9,
+    stage/src/model_ranger.c: ``range += STG_RANDOM_IN(-noise, noise)``). One or the other: the
+    two range models use the same draw.
+    """
 
     range_const_m: float = Field(0.0, ge=0)
     range_proportional: float = Field(0.0, ge=0)
+    range_uniform_m: float = Field(0.0, ge=0, description="[m] half-width of a uniform range error")
     angular_deg: float = Field(0.0, ge=0)
+
+    @model_validator(mode="after")
+    def _one_range_model(self) -> "NoiseSpec":
+        if self.range_uniform_m > 0 and (self.range_const_m > 0 or self.range_proportional > 0):
+            raise ValueError("range_uniform_m is MobileSim's uniform model; it cannot be combined with"
+                             " range_const_m / range_proportional (Stage's Gaussian one)")
+        return self
 
 
 class LookupPoint(_Spec):
@@ -212,6 +242,7 @@ class RobotDescription(_Spec):
     rangers: list[RangerSpec] = Field(default_factory=list)
     camera: CameraSpec | None = None
     ros2: Ros2Spec | None = None
+    world_noise: bool = Field(True, description="a world's [noise] scales this robot's ranger noise and slips its wheels")
 
     @model_validator(mode="after")
     def _ros2_rangers(self) -> "RobotDescription":

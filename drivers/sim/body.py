@@ -3,7 +3,9 @@
 Each physics substep the wheel speeds (each multiplied by 1 + N(0, wheel_slip), drawn per
 substep) set the velocity the body is driven at, and pymunk resolves the contacts. Odometry integrates the wheel
 encoders, i.e. the wheel speeds without the slip, so it drifts from the true pose as a real
-robot's does, and keeps counting when the wheels spin against a wall.
+robot's does, and keeps counting when the wheels spin against a wall. A robot may also carry
+a constant odometry error (``odometry_error``: distance and turn factors 1 + e, MobileSim's
+model, see :class:`~ais.drivers.description.OdometryErrorSpec`).
 
 Stall rule: over a sliding window of ``stall_window_s`` (default 0.1 s, one Stage/Player
 control period), the motion the wheels command (path length plus turned angle times the
@@ -100,6 +102,7 @@ class DiffDriveBody:
         physics_dt_s: float,
         stall_window_s: float = 0.1,
         friction: float = 0.3,
+        odometry_error: tuple[float, float] = (0.0, 0.0),
     ) -> None:
         if wheel_slip < 0:
             raise ValueError(f"wheel_slip: must be >= 0, got {wheel_slip}")
@@ -147,6 +150,9 @@ class DiffDriveBody:
         self._slip = float(wheel_slip)
         self._slip_buf: list[list[float]] = []
         self._slip_i = 0
+        # odometry's scale of the encoders' distance and turn (1 + e; exactly 1.0 without error)
+        self._odo_v = 1.0 + float(odometry_error[0])
+        self._odo_w = 1.0 + float(odometry_error[1])
         # set-point and motors
         self.motors_on = True
         self.cmd_v = 0.0
@@ -234,11 +240,13 @@ class DiffDriveBody:
         act = math.hypot(x - self._x, y - self._y) + abs(a - self._a) * self._rim
         self._x, self._y, self._a = x, y, a
         if v != 0.0 or w != 0.0:
+            cmd = (abs(v) + abs(w) * self._rim) * dt
+            v *= self._odo_v
+            w *= self._odo_w
             am = self.odom_a + 0.5 * w * dt
             self.odom_x += v * dt * math.cos(am)
             self.odom_y += v * dt * math.sin(am)
             self.odom_a = normalize_angle(self.odom_a + w * dt)
-            cmd = (abs(v) + abs(w) * self._rim) * dt
         else:
             cmd = 0.0
         i = self._win_i

@@ -5,8 +5,8 @@ kernel call (``raycast.cast_rangers``); each array then puts its slice in its me
 
 sonar_cone: ``rays`` rays spread evenly across the cone, range = nearest hit; Stage's noise:
   sd = (range_const_m + range_proportional * range) * range_noise_scale, and N(0, angular)
-  added to each ray's direction; clipped to [min_range_m, max_range_m]; no echo reads
-  max_range_m.
+  added to each ray's direction, or MobileSim's uniform error in +-range_uniform_m (times
+  the same scale); clipped to [min_range_m, max_range_m]; no echo reads max_range_m.
 ir_table: rays across the aperture, distance = nearest hit (capped at max_range_m);
   raw = lookup table interpolated linearly at the distance (its last row beyond the table),
   plus N(0, noise_frac * raw) with noise_frac interpolated too; raw clipped to
@@ -54,7 +54,7 @@ class RangerArray:
         rays[:, 0] = np.repeat(poses[:, 0], k)
         rays[:, 1] = np.repeat(poses[:, 1], k)
         rays[:, 2] = np.repeat(np.radians(poses[:, 2]), k) + np.tile(offs, n)
-        params = np.zeros((n, 7))
+        params = np.zeros((n, rc.N_PARAMS))
         params[:, rc.P_MIN] = spec.min_range_m
         params[:, rc.P_MAX] = spec.max_range_m
         if spec.model == "sonar_cone":
@@ -63,6 +63,7 @@ class RangerArray:
             params[:, rc.P_MODEL] = rc.MODEL_SONAR
             params[:, rc.P_CONST] = spec.noise.range_const_m * noise_scale
             params[:, rc.P_PROP] = spec.noise.range_proportional * noise_scale
+            params[:, rc.P_UNI] = spec.noise.range_uniform_m * noise_scale
             self.table = np.zeros((0, 3))
         else:
             tab = spec.lookup or []
@@ -101,7 +102,7 @@ class RangerSet:
         self.n_sensors = sensor0
         self.rays = np.concatenate([a.rays for a in self.arrays]) if self.arrays else np.zeros((0, 6))
         self.n_rays = len(self.rays)
-        self.params = np.concatenate([a.params for a in self.arrays]) if self.arrays else np.zeros((0, 7))
+        self.params = np.concatenate([a.params for a in self.arrays]) if self.arrays else np.zeros((0, rc.N_PARAMS))
         tables = [a.table for a in self.arrays if len(a.table)]
         self.table = np.concatenate(tables) if tables else np.zeros((1, 3))
         self._n_noise = self.n_rays + self.n_sensors

@@ -31,10 +31,12 @@ STATIC_OWNER = -1.0
 MAX_HITS = 32  # hits kept per camera column (nearest first)
 MARKER_BIAS_M = 1e-4  # a marker painted on a wall wins the tie with the wall behind it
 NEAR_M = 1e-6  # camera near plane: faces closer than this along the axis are not drawn
+INV_SQRT2 = 1.0 / math.sqrt(2.0)
 FAR = 1e30  # "no hit" (finite, so the vectorised loops need no inf handling)
 
 # Sensor parameter table columns (one row per sensor) for cast_rangers.
-P_MODEL, P_MIN, P_MAX, P_CONST, P_PROP, P_TAB0, P_TABN = range(7)
+P_MODEL, P_MIN, P_MAX, P_CONST, P_PROP, P_TAB0, P_TABN, P_UNI = range(8)
+N_PARAMS = 8
 MODEL_SONAR = 0.0
 MODEL_IR = 1.0
 
@@ -93,7 +95,7 @@ def cast_rangers(pose, rays, noise, seg, n_total, self_owner, skin, params, tabl
     """All range rays of one robot, then each sensor's model; fills ranges and raw.
 
     rays: (R, 6) local x [m], local y [m], local angle [rad], reach [m], sensor index,
-    angular noise sd [rad]; params: (S, 7) per sensor (P_* columns); table: (T, 3) IR lookup
+    angular noise sd [rad]; params: (S, N_PARAMS) per sensor (P_* columns); table: (T, 3) IR lookup
     rows distance [m], raw, noise fraction; noise: R + S standard normals (ray directions,
     then readings); work: (5, R) scratch. Markers and the robot's own outline are not seen.
     """
@@ -137,6 +139,10 @@ def cast_rangers(pose, rays, noise, seg, n_total, self_owner, skin, params, tabl
         if params[k, P_MODEL] == MODEL_SONAR:
             if d < hi:
                 d = d + (params[k, P_CONST] + params[k, P_PROP] * d) * z
+                if params[k, P_UNI] > 0.0:
+                    # erf(z / sqrt 2) of a standard normal is uniform on (-1, 1): MobileSim's
+                    # uniform error from the same draw (NoiseSpec allows one model or the other).
+                    d = d + params[k, P_UNI] * math.erf(z * INV_SQRT2)
                 ranges[k] = min(max(d, lo), hi)
             else:
                 ranges[k] = hi  # no echo

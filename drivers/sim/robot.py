@@ -88,12 +88,23 @@ class SimRobot:
         self.name = name
         self.description = robot
         self._context = context
-        phys_rng, self._sense_rng = context.rng.spawn(2)
+        # spawn(3)'s first two children are spawn(2)'s: the third leaves the others' streams as they were.
+        phys_rng, self._sense_rng, odo_rng = context.rng.spawn(3)
+        odo = robot.drive.odometry_error
+        odometry_error = (0.0, 0.0)
+        if odo.linear > 0 or odo.angular > 0:
+            u = odo_rng.uniform(-1.0, 1.0, 2)
+            odometry_error = (odo.linear * float(u[0]), odo.angular * float(u[1]))
+        # A robot whose file models the real robot's noise (world_noise = false) is not given
+        # the world's stand-in for it on top.
+        noise_scale = context.range_noise_scale if robot.world_noise else 1.0
+        wheel_slip = context.wheel_slip if robot.world_noise else 0.0
+        self.odometry_error = odometry_error
         self.body = DiffDriveBody(
             spec=robot.body, drive=robot.drive, space=context.space, start=context.start, rng=phys_rng,
-            wheel_slip=context.wheel_slip, physics_dt_s=context.physics_dt_s,
+            wheel_slip=wheel_slip, physics_dt_s=context.physics_dt_s,
             stall_window_s=float(options.get("stall_window_s", 0.1)),
-            friction=float(options.get("friction", 0.3)),
+            friction=float(options.get("friction", 0.3)), odometry_error=odometry_error,
         )
         self.shapes = [self.body.shape]
         self._scene = context.scene
@@ -103,7 +114,7 @@ class SimRobot:
         )
         # Sensors may find themselves just behind a wall the body overlaps (see raycast).
         skin = min(SKIN_FRACTION * robot.body.bounding_radius_m, SKIN_MAX_M)
-        self.rangers = RangerSet(list(robot.rangers), name, noise_scale=context.range_noise_scale, skin_m=skin)
+        self.rangers = RangerSet(list(robot.rangers), name, noise_scale=noise_scale, skin_m=skin)
         self.camera = SimCamera(robot.camera, name, skin_m=skin) if robot.camera is not None else None
         self.image: CameraImages | None = None
         if robot.camera is not None and float(options.get("image_hz", 0.0)) > 0:

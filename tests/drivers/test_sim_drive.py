@@ -180,3 +180,44 @@ def test_driver_entry_point_and_bad_options() -> None:
         make_robot(resolve_robot("epuck"), "e", ctx, {"body_rgb": "red"})
     with pytest.raises(ValueError, match="start pose"):
         make_robot(resolve_robot("epuck"), "e", dataclasses.replace(ctx, start=(1.0, float("nan"), 0.0)))
+
+
+def test_odometry_error_is_a_constant_factor_drawn_per_robot() -> None:
+    # MobileSim's odom_error (random_init): distance and turn factors 1 + e, e uniform in +-E
+    base = resolve_robot("pioneer")
+    E = 0.05
+    drive = base.drive.model_copy(update={"odometry_error": base.drive.odometry_error.model_copy(
+        update={"linear": E, "angular": E})})
+    desc = base.model_copy(update={"drive": drive})
+    factors = set()
+    for seed in range(6):
+        eng = engine(open_area(start=(5.0, 5.0, 0.0)), desc, seed=seed)
+        eng.command("r0", Position2dCmd(vx=0.3, va=0.0))
+        run(eng, 4.0)
+        pos = data_of(eng, "r0", POS)
+        x, _, _ = eng.robots["r0"].true_pose()
+        ratio = pos.px / (x - 5.0)
+        e_lin, e_ang = eng.robots["r0"].odometry_error
+        assert ratio == pytest.approx(1.0 + e_lin, abs=1e-6) and abs(e_lin) <= E and abs(e_ang) <= E
+        eng.command("r0", Position2dCmd(vx=0.0, va=0.5))
+        a0 = eng.robots["r0"].true_pose()[2]
+        p0 = data_of(eng, "r0", POS).pa
+        run(eng, 1.0)
+        turned_odo = data_of(eng, "r0", POS).pa - p0
+        turned = eng.robots["r0"].true_pose()[2] - a0
+        assert turned_odo == pytest.approx(turned * (1.0 + e_ang), rel=1e-3)
+        factors.add(round(e_lin, 9))
+    assert len(factors) == 6  # one draw per robot, from its seed
+
+
+def test_a_robot_with_its_own_noise_model_takes_no_world_slip() -> None:
+    # pioneer-real carries MobileSim's odometry error and sonar noise (world_noise = false):
+    # a world's 10 % wheel slip does not move it off its commanded path
+    real = resolve_robot("pioneer-real")
+    assert not real.world_noise and real.drive.odometry_error.linear == 0.0075
+    eng = engine(open_area(start=(5.0, 5.0, 0.0), wheel_slip=0.1), real)
+    eng.command("r0", Position2dCmd(vx=0.3, va=0.0))
+    run(eng, 5.0)
+    x, y, a = eng.robots["r0"].true_pose()
+    assert y == pytest.approx(5.0, abs=1e-6) and a == pytest.approx(0.0, abs=1e-6)
+    assert x - 5.0 == pytest.approx(0.3 * (5.0 - eng.physics_dt_s), abs=1e-6)

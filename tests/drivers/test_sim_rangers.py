@@ -151,3 +151,29 @@ def test_a_sensor_pushed_just_past_a_wall_reads_it_at_zero() -> None:
     ir = data_of(engine(lay, "epuck"), "r0", IR)
     assert ir.ranges[0] == 0.0 and ir.ranges[7] == 0.0
     assert ir.raw[0] > 4000 and ir.raw[7] > 4000
+
+
+def test_pioneer_real_sonar_noise_is_mobilesims_uniform_half_millimetre() -> None:
+    # pioneer-real: MobileSim's uniform +-0.5 mm, and a world's noise multiplier is not applied
+    real = resolve_robot("pioneer-real")
+    lay = make_layout([(7.0, 3.0, 7.0, 7.0)], range_noise_scale=2.5)
+    r = engine(lay, real).robots["r0"]
+    addr = DeviceAddr(robot="r0", interface=SONAR, index=0)
+    reads = np.array([r.sample({"time_s": 0.0, "seq": k})[addr][1]["ranges"][3] for k in range(2000)])
+    true = (7.0 - 5.17) / math.cos(math.radians(2.5))
+    err = reads - true
+    assert np.abs(err).max() <= 0.0005 + 1e-12
+    assert np.abs(err).max() > 0.00045  # it reaches the edges: uniform, not Gaussian of the same sd
+    assert np.std(err) == pytest.approx(0.0005 / math.sqrt(3.0), rel=0.08)
+    # a uniform's quartiles are at -+ half of its half-width
+    assert np.percentile(err, [25, 75]) == pytest.approx([-0.00025, 0.00025], abs=0.00004)
+    # nothing reads nearer than the real sonar's 15 cm: a wall at 5 cm of sonar 3
+    near = make_layout([wall_facing(tuple(real.rangers[0].poses_m_deg[3]), 0.05, 0.3)], range_noise_scale=0.0)
+    assert data_of(engine(near, real), "r0", SONAR).ranges[3] == pytest.approx(0.15)
+
+
+def test_uniform_and_gaussian_range_noise_cannot_be_combined() -> None:
+    from ais.drivers.description import NoiseSpec
+
+    with pytest.raises(ValueError, match="range_uniform_m .* cannot be combined"):
+        NoiseSpec(range_uniform_m=0.001, range_const_m=0.005)
