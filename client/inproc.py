@@ -168,7 +168,10 @@ def open_core(world: str, robots: Sequence[str] = ("pioneer",), *, seed: int = 0
     """A lockstep server core on the drivers of ``robots`` in ``world``, built with ``seed``."""
     host = open_host(list(robots), world=world, seed=seed)
     try:
-        return DeviceServer(host, lockstep=True, prefix=prefix, cmd_timeout_s=cmd_timeout_s)
+        # No hold timeout: it ends the control of a departed client whose token a stranger keeps
+        # alive, which cannot happen in process; here it only ended the control of a pool
+        # worker that waited more than its 30 s for its next task (and said so on the terminal).
+        return DeviceServer(host, lockstep=True, prefix=prefix, cmd_timeout_s=cmd_timeout_s, hold_timeout_s=0.0)
     except BaseException:
         host.close()
         raise

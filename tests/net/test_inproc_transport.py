@@ -4,6 +4,7 @@ driver fault that ends one trial, not the sweep."""
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import pytest
 
@@ -36,6 +37,26 @@ def test_a_reused_server_reset_runs_the_trial_a_fresh_one_runs() -> None:
         run_trial(emb.client, dataclasses.replace(spec, seed=3))  # something else first
         again = run_trial(emb.client, spec)  # reset with the spec's seed
     assert dataclasses.asdict(again) == dataclasses.asdict(fresh)
+
+
+def test_an_in_process_holder_keeps_control_however_long_a_reset_takes(caplog: pytest.LogCaptureFixture) -> None:
+    # A pool worker's reset builds a cluttered layout, which took over 30 s on a loaded machine;
+    # the trial's take of control came next. In process no stranger can keep a departed
+    # client's token alive, so there is no hold timeout to end the worker's control meanwhile.
+    spec = TrialSpec(robot="pioneer", controller="idiotypic", seed=7, max_time_s=30.0)
+    with open_embedded("W4", ["pioneer"], seed=0) as emb:
+        run_trial(emb.client, dataclasses.replace(spec, seed=3))
+        core = emb.client._transport.core  # type: ignore[attr-defined]
+        held = dict(core.control.holders)
+        assert held  # the worker still holds the base
+        emb.client.reset(7)
+        later = time.monotonic() + 3600.0
+        core.control.clock = lambda: later  # as if the reset had taken an hour
+        caplog.clear()
+        again = run_trial(emb.client, dataclasses.replace(spec, reset=False))
+        assert core.control.holders == held
+    assert "sent nothing with its grant" not in caplog.text
+    assert again.stop_reason == "time_limit" and again.steps == 300
 
 
 @pytest.mark.parametrize("transport", ["inproc", "zenoh"])
