@@ -16,8 +16,8 @@ from typing import Any
 from ais.drivers.base import Driver, RobotSpec
 from ais.drivers.description import RobotDescription
 from ais.drivers.robot_backend import RobotBackend
-from ais.drivers.sim.world import SimWorld
-from ais.drivers.sim.world_file import builtin_worlds, load_world
+from ais.drivers.sim.sim_world import SimWorld
+from ais.drivers.sim.world_schema import builtin_worlds, load_world
 
 
 IMAGE_OPTIONS = ("image_hz", "image_width_px", "image_height_px")
@@ -55,7 +55,7 @@ class SimDriver(Driver):
 
     def robot_backend(self, robot: RobotDescription, *, world: str, seed: int = 0) -> RobotBackend:
         """``robot`` alone in ``world`` (built with ``seed``), for an emulated firmware."""
-        from ais.drivers.sim.backend import SimBackend
+        from ais.drivers.sim.emulator_backend import SimBackend
 
         return SimBackend(robot, world=world, seed=seed)
 

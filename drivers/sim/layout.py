@@ -1,6 +1,6 @@
 """A concrete world layout: the geometry and task of one world after its seed is applied.
 
-This is the contract between the world files (``world_file.py`` builds a Layout from a
+This is the contract between the world files (``layout_builder.py`` builds a Layout from a
 validated WorldFile and a seed) and the engine (which builds pymunk shapes and the sensing
 scene from it). Plain numpy arrays, world frame, SI units.
 """

@@ -11,7 +11,7 @@ import numpy as np
 
 from ais.drivers.sim.layout import Layout
 from ais.drivers.sim.placement import inside_convex, point_segment_distance
-from ais.drivers.sim.world_file import WorldFileError
+from ais.drivers.sim.world_schema import WorldFileError
 
 TOUCH_TOLERANCE_M = 1e-6  # a body drawn exactly touching a wall is not "closer than its radius"
 

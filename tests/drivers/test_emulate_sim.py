@@ -20,7 +20,7 @@ from ais.drivers.epuck.link import EpuckLink
 from ais.drivers.geometry import position2d_geom, ranger_geom
 from ais.drivers.p2os.link import P2OSLink
 from ais.drivers.p2os.packet import Cmd, encode_command
-from ais.drivers.sim.backend import SimBackend
+from ais.drivers.sim.emulator_backend import SimBackend
 from ais.proto.common import DeviceAddr, Interface
 
 WAIT_S = 10.0

@@ -170,8 +170,8 @@ def test_packed_bodies_are_byte_for_byte_the_encoded_models(world: str, platform
     from ais.proto.codec import pack
     from ais.proto.position2d import MotorState
     from ais.proto.sim import Clock, clock_payload
-    from ais.drivers.sim.world_build import build_layout
-    from ais.drivers.sim.world_file import load_world
+    from ais.drivers.sim.layout_builder import build_layout
+    from ais.drivers.sim.world_schema import load_world
 
     eng = Engine(build_layout(load_world(world), seed), [RobotSlot("r", resolve_robot(platform))], seed=seed)
     seen = {"blobs": 0, "complete_none": 0}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ais.drivers.sim.floorplan import FloorplanError, FreeSpace, load_mask, walls_from_image
-from ais.drivers.sim.world_file import builtin_worlds
+from ais.drivers.sim.world_schema import builtin_worlds
 
 
 def _canon(segs: np.ndarray) -> set[tuple[float, ...]]:

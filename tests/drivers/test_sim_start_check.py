@@ -8,8 +8,8 @@ from typer.testing import CliRunner
 
 from ais.drivers.base import RobotSpec
 from ais.drivers.description import resolve_robot
-from ais.drivers.sim.world import SimWorld
-from ais.drivers.sim.world_file import WorldFileError, load_world
+from ais.drivers.sim.sim_world import SimWorld
+from ais.drivers.sim.world_schema import WorldFileError, load_world
 from ais.server.cli import app
 
 WORLD = """

@@ -13,8 +13,8 @@ from ais.drivers.description import resolve_robot
 from ais.drivers.sim.engine import Engine, RobotSlot
 from ais.drivers.sim.layout import SEG_MARKER
 from ais.drivers.sim.placement import segments_intersect
-from ais.drivers.sim.world_build import build_layout
-from ais.drivers.sim.world_file import load_world
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.world_schema import load_world
 from ais.proto.position2d import Position2dCmd
 
 WORLDS = ["W1", "W2", "W3", "W4", "E"]

@@ -17,8 +17,8 @@ from ais.proto.common import Interface
 from ais.drivers.sim.engine import Engine, RobotSlot
 from ais.drivers.sim.layout import SEG_BLOCK, SEG_MARKER, SEG_OBSTACLE, Layout
 from ais.drivers.sim.placement import point_segment_distance, segment_distance, segments_intersect
-from ais.drivers.sim.world_build import BACK_GAP_M, BACK_OVERHANG_M, build_layout
-from ais.drivers.sim.world_file import WorldFileError, builtin_worlds, load_world
+from ais.drivers.sim.layout_builder import BACK_GAP_M, BACK_OVERHANG_M, build_layout
+from ais.drivers.sim.world_schema import WorldFileError, builtin_worlds, load_world
 
 BUILTIN = sorted(builtin_worlds())
 # Mazes: reach-zone worlds with door signs (T1, the empty floor of the turning tests, has none).

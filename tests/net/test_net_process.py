@@ -16,7 +16,7 @@ from ais.client.embedded import EmbeddedServer
 from ais.drivers.description import builtin_robots
 from ais.proto.cpus import thread_cpus
 from ais.server.cli import app
-from ais.drivers.sim.world_file import builtin_worlds
+from ais.drivers.sim.world_schema import builtin_worlds
 
 
 def test_server_and_client_in_separate_processes():

@@ -20,8 +20,8 @@ from ais.drivers.base import messages
 from ais.drivers.description import resolve_robot
 from ais.proto.common import Interface
 from ais.drivers.sim.engine import Engine, RobotSlot
-from ais.drivers.sim.world_build import build_layout
-from ais.drivers.sim.world_file import load_world
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.world_schema import load_world
 
 
 def _rgb(color: int) -> np.ndarray:

@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 
 from ais.drivers.sim.layout import SEG_BLOCK, SEG_MARKER, SEG_OBSTACLE
-from ais.drivers.sim.world_build import build_layout
-from ais.drivers.sim.world_file import load_world
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.world_schema import load_world
 
 CAMERA_M = 0.30  # the Pioneer's camera mount height: faces above it hide what is behind
 

@@ -16,8 +16,8 @@ import numpy as np
 from ais.drivers.description import resolve_robot
 from ais.drivers.sim.layout import SEG_MARKER
 from ais.drivers.sim.placement import point_segment_distance, segments_intersect
-from ais.drivers.sim.world_build import build_layout
-from ais.drivers.sim.world_file import load_world
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.world_schema import load_world
 
 
 def visibility(world_name: str, step: float | None = None, seed: int = 0) -> list[tuple[list[float], float]]:

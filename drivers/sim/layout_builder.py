@@ -1,6 +1,6 @@
 """Build a world's Layout: fixed parts as the file says, the [random] part drawn from the seed.
 
-``build_layout(world, seed)`` turns a validated WorldFile (world_file.py) into the engine's
+``build_layout(world, seed)`` turns a validated WorldFile (world_schema.py) into the engine's
 Layout (layout.py); ``np.random.default_rng(seed)`` draws every seeded part, so the same
 seed gives the same layout.
 """
@@ -15,7 +15,7 @@ import numpy as np
 from ais.drivers.sim.floorplan import FloorplanError, FreeSpace, load_mask, mask_walls
 from ais.drivers.sim.layout import SEG_BLOCK, SEG_MARKER, SEG_OBSTACLE, SEG_WALL, Layout
 from ais.drivers.sim.placement import Box, PlacementError, RandomSpec, draw
-from ais.drivers.sim.world_file import MarkerSpec, Point, WorldFile, WorldFileError, _box
+from ais.drivers.sim.world_schema import MarkerSpec, Point, WorldFile, WorldFileError, _box
 
 
 def _rgb(color: int) -> tuple[int, int, int]:

@@ -17,8 +17,8 @@ import numpy as np
 from ais.drivers.base import RobotSpec
 from ais.drivers.description import RobotDescription
 from ais.drivers.robot_backend import BackendReading, RobotBackend
-from ais.drivers.sim.world import SimWorld
-from ais.drivers.sim.world_file import load_world
+from ais.drivers.sim.sim_world import SimWorld
+from ais.drivers.sim.world_schema import load_world
 from ais.proto.common import DeviceAddr, Interface
 from ais.proto.position2d import Position2dCmd
 

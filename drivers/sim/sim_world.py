@@ -14,11 +14,11 @@ from pydantic import BaseModel
 
 from ais.drivers.base import Data, Request, RobotSpec, WorldDriver, standard_requests
 from ais.drivers.sim.engine import Engine, RobotSlot
-from ais.drivers.sim.start_check import check_starts
 from ais.drivers.sim.layout import Layout
-from ais.drivers.sim.world_build import build_layout
-from ais.drivers.sim.world_file import WorldFile
-from ais.drivers.sim.worldmap import world_map
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.map_reply import world_map
+from ais.drivers.sim.start_check import check_starts
+from ais.drivers.sim.world_schema import WorldFile
 from ais.proto.codec import Body
 from ais.proto.common import DeviceAddr, Interface
 from ais.proto.position2d import Position2dCmd

@@ -1,9 +1,9 @@
-"""World files: a TOML schema (pydantic), its loader, and the seeded Layout builder.
+"""World files: their TOML schema (pydantic), its checks, the loader and the built-in list.
 
 A world file is declarative: a few top-level keys and lists of entities, every length in
 metres with the unit in the key name, angles a person types in degrees, colours as 0xRRGGBB
 integers. Unknown keys are rejected with a "did you mean" suggestion; every error names the
-file and the field. ``world_build.build_layout(world, seed)`` turns a validated file into
+file and the field. ``layout_builder.build_layout(world, seed)`` turns a validated file into
 the engine's ``Layout``.
 
 Top-level keys: name, description, robot, size_m, period_s, floor_color, sky_color, task,
