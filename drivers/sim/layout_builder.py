@@ -18,6 +18,9 @@ from ais.drivers.sim.placement import Box, PlacementError, RandomSpec, draw
 from ais.drivers.sim.world_schema import MarkerSpec, Point, WorldFile, WorldFileError, _box
 
 
+Start = tuple[float, float, float]  # x [m], y [m], yaw [rad]
+
+
 def _rgb(color: int) -> tuple[int, int, int]:
     return (color >> 16) & 0xFF, (color >> 8) & 0xFF, color & 0xFF
 
@@ -97,80 +100,129 @@ def build_layout(world: WorldFile, seed: int) -> Layout:
     where = str(world.source_path or world.name)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"world {world.name}: seed {seed!r} must be a non-negative integer")
+    # The steps add segments in this order (walls, floorplan, obstacles, block, drawn parts,
+    # markers): the engine and the map see them in it, so it must not change.
     out = _Segs()
-    fixed_boxes: list[Box] = []
     boxes: list[tuple[str, Box]] = []  # solid boxes by world-file entry (start poses are checked against them)
+    _add_walls(out, world)
+    free = _add_floorplan(out, world, where)
+    block_box = _add_fixed_boxes(out, world, boxes)
+    starts = _fixed_starts(world)
+    if world.random is not None:
+        drawn_block, drawn_starts = _add_random(out, world, seed, where, boxes, block_box, starts, free)
+        if drawn_block is not None:
+            block_box = drawn_block
+        starts = starts + drawn_starts
+    _add_markers(out, world)
+    return _layout(world, seed, out, starts, block_box, boxes)
+
+
+def _add_walls(out: _Segs, world: WorldFile) -> None:
+    """The file's walls, each a polyline of wall segments."""
     for i, wall in enumerate(world.walls):
         out.add(_polyline(wall.points_m, wall.closed), SEG_WALL, wall.color, (0.0, wall.height_m), f"walls.{i}")
-    free = None
+
+
+def _add_floorplan(out: _Segs, world: WorldFile, where: str) -> FreeSpace | None:
+    """The floorplan's walls, if the file has one, and its free space (None without one)."""
     fp = world.floorplan
-    if fp is not None:
-        base = world.source_path.parent if world.source_path else Path.cwd()
-        size = fp.size_m or world.size_m
-        try:
-            mask = load_mask(base / fp.image, fp.threshold)
-        except FloorplanError as exc:
-            raise WorldFileError(f"{where}: field 'floorplan.image': {exc}") from None
-        out.add(mask_walls(mask, size, fp.origin_m, fp.epsilon_px), SEG_WALL, fp.color, (0.0, fp.height_m),
-                "floorplan")
-        free = FreeSpace(mask, size, fp.origin_m)
+    if fp is None:
+        return None
+    base = world.source_path.parent if world.source_path else Path.cwd()
+    size = fp.size_m or world.size_m
+    try:
+        mask = load_mask(base / fp.image, fp.threshold)
+    except FloorplanError as exc:
+        raise WorldFileError(f"{where}: field 'floorplan.image': {exc}") from None
+    out.add(mask_walls(mask, size, fp.origin_m, fp.epsilon_px), SEG_WALL, fp.color, (0.0, fp.height_m),
+            "floorplan")
+    return FreeSpace(mask, size, fp.origin_m)
+
+
+def _add_fixed_boxes(out: _Segs, world: WorldFile, boxes: list[tuple[str, Box]]) -> Box | None:
+    """The file's obstacles and its block if placed, recorded in ``boxes``; the block's box."""
     for i, o in enumerate(world.obstacles):
         box = _box(o)
-        fixed_boxes.append(box)
         boxes.append((f"obstacles.{i}", box))
         out.add(box.segments(), SEG_OBSTACLE, o.color, (0.0, o.height_m), f"obstacles.{i}")
     b = world.block
-    fixed_block = _box(b) if b is not None and b.center_m is not None else None
-    if fixed_block is not None:
-        fixed_boxes.append(fixed_block)
-        boxes.append(("block", fixed_block))
-        out.add(fixed_block.segments(), SEG_BLOCK, b.color, (0.0, b.height_m), "block")
+    if b is None or b.center_m is None:
+        return None
+    block = _box(b)
+    boxes.append(("block", block))
+    out.add(block.segments(), SEG_BLOCK, b.color, (0.0, b.height_m), "block")
+    return block
 
-    starts = [(s.pose_m_deg[0], s.pose_m_deg[1], math.radians(s.pose_m_deg[2])) for s in world.starts]
-    block_box = fixed_block
-    r = world.random
-    if r is not None:
-        spec = RandomSpec(
-            region=r.region_m or (0.0, 0.0, world.size_m[0], world.size_m[1]),
-            clearance_m=r.clearance_m,
-            obstacle_count=r.obstacles.count,
-            obstacle_size_m=r.obstacles.size_m,
-            obstacle_yaw_rad=(math.radians(r.obstacles.yaw_deg[0]), math.radians(r.obstacles.yaw_deg[1])),
-            obstacle_colors=list(r.obstacles.colors),
-            obstacle_height_m=r.obstacles.height_m,
-            block_size_m=b.size_m if (r.block and b is not None) else None,
-            start_count=r.starts,
-            start_clearance_m=r.start_clearance_m,
-            min_start_block_m=r.min_start_block_m,
-            max_tries=r.max_tries,
-            start_region=r.start_region_m,
-            start_yaw_rad=(math.radians(r.start_yaw_deg[0]), math.radians(r.start_yaw_deg[1])),
-            start_must_turn=r.start_must_turn,
-            start_hidden_above_m=r.start_hidden_above_m,
-            block_reach_m=world.task.block_reach_m,
-        )
-        try:
-            placed = draw(spec, np.random.default_rng(seed), out.solid(), fixed_boxes, fixed_block, starts, free,
-                          fixed_tops=out.solid_tops())
-        except PlacementError as exc:
-            raise WorldFileError(f"{where}: field 'random': seed {seed}: {exc}") from None
-        for j, (box, color, height) in enumerate(placed.obstacles):
-            name = f"random.obstacles (box {j} drawn with seed {seed})"
-            boxes.append((name, box))
-            out.add(box.segments(), SEG_OBSTACLE, color, (0.0, height), name)
-        if placed.block is not None:
-            block_box = placed.block
-            boxes.append((f"block (drawn with seed {seed})", block_box))
-            out.add(block_box.segments(), SEG_BLOCK, b.color, (0.0, b.height_m),  # type: ignore[union-attr]
-                    f"block (drawn with seed {seed})")
-        starts = starts + placed.starts
+
+def _fixed_starts(world: WorldFile) -> list[Start]:
+    """The start poses the file writes out, yaw in radians."""
+    return [(s.pose_m_deg[0], s.pose_m_deg[1], math.radians(s.pose_m_deg[2])) for s in world.starts]
+
+
+def _random_spec(world: WorldFile) -> RandomSpec:
+    """The file's [random] section as placement's plain values (angles in radians)."""
+    r, b = world.random, world.block
+    assert r is not None
+    return RandomSpec(
+        region=r.region_m or (0.0, 0.0, world.size_m[0], world.size_m[1]),
+        clearance_m=r.clearance_m,
+        obstacle_count=r.obstacles.count,
+        obstacle_size_m=r.obstacles.size_m,
+        obstacle_yaw_rad=(math.radians(r.obstacles.yaw_deg[0]), math.radians(r.obstacles.yaw_deg[1])),
+        obstacle_colors=list(r.obstacles.colors),
+        obstacle_height_m=r.obstacles.height_m,
+        block_size_m=b.size_m if (r.block and b is not None) else None,
+        start_count=r.starts,
+        start_clearance_m=r.start_clearance_m,
+        min_start_block_m=r.min_start_block_m,
+        max_tries=r.max_tries,
+        start_region=r.start_region_m,
+        start_yaw_rad=(math.radians(r.start_yaw_deg[0]), math.radians(r.start_yaw_deg[1])),
+        start_must_turn=r.start_must_turn,
+        start_hidden_above_m=r.start_hidden_above_m,
+        block_reach_m=world.task.block_reach_m,
+    )
+
+
+def _add_random(out: _Segs, world: WorldFile, seed: int, where: str, boxes: list[tuple[str, Box]],
+                fixed_block: Box | None, fixed_starts: list[Start],
+                free: FreeSpace | None) -> tuple[Box | None, list[Start]]:
+    """Draw the [random] part with the seed around the fixed parts already in ``out``.
+
+    Adds the drawn obstacles and block to ``out`` and ``boxes``; returns the drawn block's box
+    (None if the block is not drawn) and the drawn starts.
+    """
+    fixed_boxes = [box for _, box in boxes]  # every box so far is a fixed one
+    try:
+        placed = draw(_random_spec(world), np.random.default_rng(seed), out.solid(), fixed_boxes, fixed_block,
+                      fixed_starts, free, fixed_tops=out.solid_tops())
+    except PlacementError as exc:
+        raise WorldFileError(f"{where}: field 'random': seed {seed}: {exc}") from None
+    for j, (box, color, height) in enumerate(placed.obstacles):
+        name = f"random.obstacles (box {j} drawn with seed {seed})"
+        boxes.append((name, box))
+        out.add(box.segments(), SEG_OBSTACLE, color, (0.0, height), name)
+    if placed.block is not None:
+        b = world.block
+        boxes.append((f"block (drawn with seed {seed})", placed.block))
+        out.add(placed.block.segments(), SEG_BLOCK, b.color, (0.0, b.height_m),  # type: ignore[union-attr]
+                f"block (drawn with seed {seed})")
+    return placed.block, placed.starts
+
+
+def _add_markers(out: _Segs, world: WorldFile) -> None:
+    """The file's markers, each with its back panel if it has a back colour."""
     for m in world.markers:
         out.add(_marker_segment(m), SEG_MARKER, m.color, m.z_m)
         if m.back_color is not None:
             out.add(_marker_segment(m, -BACK_GAP_M, BACK_OVERHANG_M), SEG_MARKER, m.back_color, m.z_m)
 
+
+def _layout(world: WorldFile, seed: int, out: _Segs, starts: list[Start], block_box: Box | None,
+            boxes: list[tuple[str, Box]]) -> Layout:
+    """The Layout of the segments in ``out``, with the file's task, looks and noise."""
     segs, kinds, rgb, z = out.arrays()
-    t = world.task
+    t, b = world.task, world.block
     return Layout(
         name=world.name,
         size_m=(float(world.size_m[0]), float(world.size_m[1])),
