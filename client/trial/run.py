@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ais.client.controller.main import MainModule
-from ais.client.trial.bind import bind, pick_robot
+from ais.client.trial.bind import Bound, bind, pick_robot
 from ais.client.trial.log import TrialLog
 from ais.client.trial.spec import TrialResult, TrialSpec, load_genes
 
@@ -76,6 +76,31 @@ def run_trial(
     task_state)`` is called after every control step (logging, a live view).
     """
     seq = load_genes(spec.genes)
+    reset = _start_over(client, spec)
+    b = bind(client, spec)
+    rng = np.random.default_rng(spec.seed)
+    main = (main_factory or MainModule)(seq, b.profile, b.limits, kind=spec.controller, params=b.params, rng=rng)
+    b.position.set_motor_enable(True)
+    log = TrialLog()
+    t_start = float(client.time_s)  # 0 after a reset or on a fresh server
+    if progress:
+        progress(_start_line(client, spec, b, seq.n, reset))
+    try:
+        t_rel, completed = _drive(client, spec, b, main, log, t_start, progress=progress, on_step=on_step)
+    finally:
+        try:
+            b.io.stop()
+        except Exception:
+            pass  # the stop is best effort when the server is already gone
+    result = _result(client, spec, b, main, log, t_rel, completed, reset)
+    if progress:
+        progress(_status(t_rel, main, result.trajectory_length_m))
+    return result
+
+
+def _start_over(client: Any, spec: TrialSpec) -> str:
+    """Take the robot's base, then reset what the spec asks; returns what was reset
+    ("world", "task" or "none")."""
     reset = spec.reset_kind(bool(client.lockstep))
     # Control first, then the reset: nobody else may step or reset the world in between
     # (ControlHeld names another controller before anything changes).
@@ -88,79 +113,82 @@ def run_trial(
         else:
             after = client.reset_task()
             _check_not_at_goal(after, spec.robot)
-    b = bind(client, spec)
-    rng = np.random.default_rng(spec.seed)
-    main = (main_factory or MainModule)(seq, b.profile, b.limits, kind=spec.controller, params=b.params, rng=rng)
+    return reset
+
+
+def _start_line(client: Any, spec: TrialSpec, b: Bound, sets: int, reset: str) -> str:
+    """The progress line a trial starts with: robot, world, profile, limit, seed, mode, reset."""
+    where = f"world {b.info.world} (seed {b.info.seed})" if b.info.world is not None else "no world"
+    started = {"world": "world reset", "task": "task reset (the world as it was)", "none": "nothing reset"}[reset]
+    return (
+        f"{spec.controller} controller on {b.robot.name} ({b.robot.platform}, {b.robot.driver}) in {where},"
+        f" profile {b.profile.name}, {sets} sets, limit {b.time_limit_s:g} s, seed {spec.seed},"
+        f" {'lockstep' if client.lockstep else 'real time'}, {started}"
+    )
+
+
+def _drive(
+    client: Any,
+    spec: TrialSpec,
+    b: Bound,
+    main: MainModule,
+    log: TrialLog,
+    t_start: float,
+    *,
+    progress: ProgressFn | None,
+    on_step: StepFn | None,
+) -> tuple[float, bool]:
+    """Step the controller until the task is complete or the time limit; returns the trial's
+    time [s] from ``t_start`` and whether the task was completed."""
     name, io, limit = b.robot.name, b.io, b.time_limit_s
-    b.position.set_motor_enable(True)
-    log = TrialLog()
-    t_start = float(client.time_s)  # 0 after a reset or on a fresh server
-    t_rel = 0.0
-    completed = False
-    stop_reason = "time_limit"
     next_progress = spec.progress_every_s
-    if progress:
-        where = f"world {b.info.world} (seed {b.info.seed})" if b.info.world is not None else "no world"
-        started = {"world": "world reset", "task": "task reset (the world as it was)",
-                   "none": "nothing reset"}[reset]
-        progress(
-            f"{spec.controller} controller on {name} ({b.robot.platform}, {b.robot.driver}) in {where},"
-            f" profile {b.profile.name}, {seq.n} sets, limit {limit:g} s, seed {spec.seed},"
-            f" {'lockstep' if client.lockstep else 'real time'}, {started}"
-        )
-    try:
-        while True:
-            client.read()
-            t_rel = client.time_s - t_start
-            ts = client.task_state(name)
-            if ts is not None:
-                log.step(t_rel, ts.pose.x, ts.pose.y)
-            else:
-                log.step(t_rel, b.position.x, b.position.y)
-            perc = io.read(client.time_s)
-            if ts is not None and ts.complete:
-                completed = True
-                stop_reason = "completed"
-                if ts.complete_time_s is not None:
-                    t_rel = min(t_rel, max(0.0, ts.complete_time_s - t_start))
-                main.finish(perc, goal=True)
-                break
-            if t_rel + 1e-9 >= limit:
-                main.finish(perc, goal=False)
-                break
-            v, w = main.step(perc)
-            io.set_speed(v, w)
-            if on_step is not None:
-                on_step(t_rel, perc, main, ts)
-            if progress and t_rel + 1e-9 >= next_progress:
-                progress(_status(t_rel, main, ts.distance_m if ts is not None else log.odometry_m))
-                next_progress += spec.progress_every_s
-    except KeyboardInterrupt:
-        stop_reason = "interrupted"
-        raise
-    finally:
-        try:
-            io.stop()
-        except Exception:
-            pass  # the stop is best effort when the server is already gone
-    ts = client.task_state(name)
+    while True:
+        client.read()
+        t_rel = client.time_s - t_start
+        ts = client.task_state(name)
+        if ts is not None:
+            log.step(t_rel, ts.pose.x, ts.pose.y)
+        else:
+            log.step(t_rel, b.position.x, b.position.y)
+        perc = io.read(client.time_s)
+        if ts is not None and ts.complete:
+            if ts.complete_time_s is not None:
+                t_rel = min(t_rel, max(0.0, ts.complete_time_s - t_start))
+            main.finish(perc, goal=True)
+            return t_rel, True
+        if t_rel + 1e-9 >= limit:
+            main.finish(perc, goal=False)
+            return t_rel, False
+        v, w = main.step(perc)
+        io.set_speed(v, w)
+        if on_step is not None:
+            on_step(t_rel, perc, main, ts)
+        if progress and t_rel + 1e-9 >= next_progress:
+            progress(_status(t_rel, main, ts.distance_m if ts is not None else log.odometry_m))
+            next_progress += spec.progress_every_s
+
+
+def _result(client: Any, spec: TrialSpec, b: Bound, main: MainModule, log: TrialLog, t_rel: float,
+            completed: bool, reset: str) -> TrialResult:
+    """The trial's record, with the server's task state (contacts, path) where it has a world."""
+    ts = client.task_state(b.robot.name)
     log.close(t_rel)
-    result = TrialResult(
+    return TrialResult(
         controller=spec.controller,
-        robot=name,
+        robot=b.robot.name,
         platform=b.robot.platform,
         world=b.info.world,
         profile=b.profile.name,
         seed=int(spec.seed),
         completed=completed,
         time_s=float(t_rel),
-        time_limit_s=limit,
+        time_limit_s=b.time_limit_s,
         collisions=int(main.collisions),
         contacts=int(ts.contacts) if ts is not None else -1,
         idiotypic_difference_rate=float(main.difference_rate),
         selections=int(main.selections),
         trajectory_length_m=float(ts.distance_m) if ts is not None else float(log.odometry_m),
-        stop_reason=stop_reason,
+        stop_reason="completed" if completed else "time_limit",
         lockstep=bool(client.lockstep),
         steps=log.steps,
         antigen_periods=[int(x) for x in main.antigen_counts],
@@ -169,9 +197,6 @@ def run_trial(
         world_seed=b.info.seed,
         reset=reset,
     )
-    if progress:
-        progress(_status(t_rel, main, result.trajectory_length_m))
-    return result
 
 
 def run_embedded_trial(
