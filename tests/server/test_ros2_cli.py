@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from ais.server.cli import _with_ros2_options, ros_domain_of
+from ais.server.serve_options import ros_domain_of, with_ros2_options
 
 
 def test_the_domain_is_the_option_else_the_environment_else_zero(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -22,9 +22,9 @@ def test_the_domain_is_the_option_else_the_environment_else_zero(monkeypatch: py
 
 
 def test_ros2_driver_options_go_to_that_driver_only() -> None:
-    assert _with_ros2_options(["ros2"], None, 4, "tcp/127.0.0.1:7447") == {
+    assert with_ros2_options(["ros2"], None, 4, "tcp/127.0.0.1:7447") == {
         "ros2": {"domain": 4, "connect": "tcp/127.0.0.1:7447"}}
-    assert _with_ros2_options(["ros2"], None, None, None) == {"ros2": {}}  # the robot file's domain_id
-    assert _with_ros2_options(["sim"], {"sim": {"image_hz": 5.0}}, 4, None) == {"sim": {"image_hz": 5.0}}
+    assert with_ros2_options(["ros2"], None, None, None) == {"ros2": {}}  # the robot file's domain_id
+    assert with_ros2_options(["sim"], {"sim": {"image_hz": 5.0}}, 4, None) == {"sim": {"image_hz": 5.0}}
     with pytest.raises(ValueError, match="--ros-connect: an option of the ros2 driver"):
-        _with_ros2_options(["p2os"], None, None, "tcp/127.0.0.1:7447")
+        with_ros2_options(["p2os"], None, None, "tcp/127.0.0.1:7447")
