@@ -2,12 +2,14 @@
 
 Shared by the server, the drivers and the client so every config file fails the same way:
 ``<path>: no such <what> file``, ``<path>: not valid TOML: ...``, ``<path>: field 'a.b': ...``,
-``<path>: unknown key 'a.b' (did you mean 'c'?)``.
+``<path>: unknown key 'a.b' (did you mean 'c'?)``. :func:`toml_value` writes one value, for
+the files the client writes (params, profiles).
 """
 
 from __future__ import annotations
 
 import difflib
+import json
 import tomllib
 from pathlib import Path
 from typing import Any, TypeVar, get_args
@@ -78,3 +80,16 @@ def load_model(path: str | Path, model: type[M], error: type[ValueError], what: 
         return model.model_validate(data)
     except ValidationError as exc:
         raise error(f"{Path(path)}: {first_error(exc, model)}") from None
+
+
+def toml_value(v: Any) -> str:
+    """A value as TOML: booleans, strings, floats (exactly, by repr), arrays, integers."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return str(v)

@@ -81,7 +81,8 @@ def calibrate_cmd(
 ) -> None:
     """Find params whose mean idiotypic difference rate e is in the target band, and write them."""
     from ais.client.calibrate.search import CalibrationSpec, calibrate, check_knobs
-    from ais.client.controller.params import ControllerParams, params_text, resolve_params
+    from ais.client.controller.params import ControllerParams, resolve_params
+    from ais.client.controller.params_toml import params_text
     from ais.client.trial import load_genes
 
     try:

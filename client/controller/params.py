@@ -8,7 +8,8 @@ description) and where its value comes from (``source``). A params file has the 
 ``[network]``, ``[behaviour]``, ``[reward]``, ``[drive]`` and ``[ga]`` (with ``[ga.limits]``);
 a missing key takes the default below, an unknown key or an out-of-range value is refused
 with the file and the key named. ``client/data/params/paper.toml`` is the defaults written
-out by :func:`params_text`; ``aisc calibrate`` writes other files in the same form.
+out by :func:`~ais.client.controller.params_toml.params_text`; ``aisc calibrate`` writes other
+files in the same form.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-import textwrap
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -360,72 +360,7 @@ def resolve_params(path: str | Path | None) -> ControllerParams:
     return ControllerParams() if path is None else load_params(path)
 
 
-# ---------------------------------------------------------------- writing
+if __name__ == "__main__":  # the documented way paper.toml is made (ais.client.controller.params_cli)
+    from ais.client.controller.params_cli import main
 
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return str(v)
-
-
-def _section_lines(name: str, model: BaseModel, origins: dict[str, str]) -> list[str]:
-    out = [f"[{name}]"]
-    nested: list[tuple[str, BaseModel]] = []
-    for field_name, info in type(model).model_fields.items():
-        value = getattr(model, field_name)
-        if isinstance(value, BaseModel):
-            nested.append((f"{name}.{field_name}", value))
-            continue
-        key = f"{name}.{field_name}"
-        extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
-        source = origins.get(key, str(extra.get("source", IMPL)))
-        out.extend(textwrap.wrap(f"{info.description} [{source}]", width=96, initial_indent="# ",
-                                 subsequent_indent="#   ", break_on_hyphens=False))
-        out.append(f"{field_name} = {_toml_value(value)}")
-    for sub, model_ in nested:
-        out.append("")
-        out.extend(_section_lines(sub, model_, origins))
-    return out
-
-
-def params_text(params: ControllerParams, *, header: str = "", origins: dict[str, str] | None = None) -> str:
-    """A params file for ``params``: every key, each with its reason and source as a comment.
-
-    ``origins`` replaces the source of single dotted keys (e.g. ``{"network.b": "calibrated ..."}``).
-    """
-    lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
-    for name in SECTIONS:
-        if lines:
-            lines.append("")
-        lines.extend(_section_lines(name, getattr(params, name), origins or {}))
-    return "\n".join(lines) + "\n"
-
-
-PAPER_HEADER = (
-    "The paper's parameters (Whitbrook, Aickelin and Garibaldi, sections 3.3 and 5.1) and this\n"
-    "implementation's choices where the paper leaves them open. Each key: why, [where the value\n"
-    "comes from]. Made by: python -m ais.client.controller.params client/data/params/paper.toml"
-)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Write the defaults as a params file (how paper.toml is made)."""
-    import sys
-
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("usage: python -m ais.client.controller.params OUT.toml", file=sys.stderr)
-        return 2
-    Path(args[0]).write_text(params_text(ControllerParams(), header=PAPER_HEADER))
-    return 0
-
-
-if __name__ == "__main__":
     raise SystemExit(main())

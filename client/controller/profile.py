@@ -18,7 +18,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ais.client.controller.dotted import set_dotted
-from ais.proto.tomlfile import first_error, load_model
+from ais.proto.tomlfile import first_error, load_model, toml_value
 
 PSI_RAD = 0.00683  # the paper's e-puck speed unit [rad]
 EPUCK_WHEEL_RADIUS_M = 0.0205  # r_e (Table 2)
@@ -116,25 +116,15 @@ class RobotProfile(_Spec):
             raise ValueError(f"profile {self.name} with overrides {values}: {first_error(exc)}") from None
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return repr(v) if isinstance(v, float) else str(v)
-
-
 def profile_text(profile: RobotProfile, header: str = "") -> str:
     """The profile as a TOML file that ``load_profile`` reads back equal (a provenance table last)."""
     data = profile.model_dump()
     lines = [f"# {h}".rstrip() for h in header.splitlines()]
     for key in ("name", "description", "platform", "drivers"):
-        lines.append(f"{key} = {_toml_value(data[key])}")
+        lines.append(f"{key} = {toml_value(data[key])}")
     for section in ("distance", "transfer", "blobfinder"):
         lines += ["", f"[{section}]"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items() if v is not None]
+        lines += [f"{k} = {toml_value(v)}" for k, v in data[section].items() if v is not None]
     if data["provenance"]:
         lines += ["", "[provenance]"]
         lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in sorted(data["provenance"].items())]

@@ -18,10 +18,10 @@ from ais.client.controller.params import (
     ParamsError,
     load_params,
     paper_params_path,
-    params_text,
     parse_override,
     shipped_params,
 )
+from ais.client.controller.params_toml import params_text
 from ais.client.controller.profile import resolve_profile
 from ais.client.controller.robot import DriveLimits
 from ais.client.controller.seedgenes import make_default_genes
@@ -32,7 +32,7 @@ from ais.client.ga.jobs import EvalSettings
 def test_paper_toml_is_the_defaults_written_out() -> None:
     path = paper_params_path()
     assert load_params(path) == ControllerParams() == ControllerParams.paper()
-    from ais.client.controller.params import PAPER_HEADER
+    from ais.client.controller.params_cli import PAPER_HEADER
 
     # The shipped file is exactly what its documented command writes.
     assert path.read_text() == params_text(ControllerParams(), header=PAPER_HEADER)
