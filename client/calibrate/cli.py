@@ -21,7 +21,8 @@ from typing import Annotated, Optional
 import typer
 from pydantic import ValidationError
 
-from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
+from ais.client.cli_options import CandidateRuns, JsonSummary, TrialRobot, Transport
+from ais.client.embedded import check_transport, default_workers
 from ais.client.errors import option_error
 from ais.client.stopsignals import exit_code, stop_on_signals
 
@@ -61,7 +62,7 @@ def calibrate_cmd(
     world: Annotated[
         Optional[list[str]], typer.Option("--world", help="calibration world (repeatable; default W1-W4)")
     ] = None,
-    runs: Annotated[int, typer.Option("--runs", help="idiotypic trials per world per candidate")] = 4,
+    runs: CandidateRuns = 4,
     budget: Annotated[int, typer.Option("--budget", help="candidates measured at most")] = 12,
     seed: Annotated[int, typer.Option("--seed", help="seed of the calibration trials and the search")] = 0,
     params: Annotated[Optional[Path], typer.Option("--params", help="base params (default: paper.toml's)")] = None,
@@ -71,13 +72,13 @@ def calibrate_cmd(
         typer.Option("--knob", help="KEY=LOW:HIGH to search (repeatable; replaces the default knobs"
                      " network.b, k1, k2, phi, p_scale and reward.eta)"),
     ] = None,
-    robot: Annotated[str, typer.Option("--robot", help="platform the trials run on")] = "pioneer",
+    robot: TrialRobot = "pioneer",
     max_time: Annotated[Optional[float], typer.Option("--max-time", help="(s) trial limit (default: each world's)")]
     = None,
     workers: Annotated[int, typer.Option("--workers", help="trial processes (default: one per CPU, one more with"
                                          " --transport zenoh)")] = 0,
-    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
-    as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    transport: Transport = "inproc",
+    as_json: JsonSummary = False,
 ) -> None:
     """Find params whose mean idiotypic difference rate e is in the target band, and write them."""
     from ais.client.calibrate.search import CalibrationSpec, calibrate, check_knobs

@@ -21,7 +21,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
+from ais.client.cli_options import CandidateRuns, Genes, Transport
+from ais.client.embedded import check_transport, default_workers
 from ais.client.stopsignals import exit_code, stop_on_signals
 
 _USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, TimeoutError, RuntimeError)
@@ -51,13 +52,13 @@ def calibrate_transfer_cmd(
     robot: Annotated[str, typer.Option("--robot", help="target platform simulated for the tests")] = "pioneer",
     connect: Annotated[Optional[str], typer.Option("--connect", help="aisd endpoint serving the target (a real"
                                                    " robot): its turning tests run there")] = None,
-    genes: Annotated[Optional[Path], typer.Option("--genes", help="genetic sequence file (default: shipped)")] = None,
+    genes: Genes = None,
     params: Annotated[Optional[Path], typer.Option("--params", help="controller params file (default: the"
                                                    " paper's)")] = None,
     floor: Annotated[str, typer.Option("--floor", help="world of the simulated turning tests")] = "T1",
     world: Annotated[Optional[list[str]], typer.Option("--world", help="calibration world (repeatable; default"
                                                        " C1, C2)")] = None,
-    runs: Annotated[int, typer.Option("--runs", help="idiotypic trials per world per candidate")] = 4,
+    runs: CandidateRuns = 4,
     seed: Annotated[int, typer.Option("--seed", help="seed of the calibration seeds")] = 0,
     tau1: Annotated[str, typer.Option("--tau1", help="(m) obstacle thresholds to try")] = "0.15,0.2,0.25,0.3,0.4,0.5",
     tau2: Annotated[str, typer.Option("--tau2", help="(m) collision thresholds to try")] = "0.04,0.08,0.12",
@@ -69,7 +70,7 @@ def calibrate_transfer_cmd(
                                           " base profile's) or 'position' (nearest e-puck sensor by bearing)")]
     = "paper",
     workers: Annotated[int, typer.Option("--workers", help="worker processes (default: one per CPU)")] = 0,
-    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
+    transport: Transport = "inproc",
 ) -> None:
     """Measure a target robot's transfer profile: zeta by turning tests, tau1 and tau2 by trials."""
     from ais.client.calibrate.transfer import TransferPlan, calibrate_transfer

@@ -24,7 +24,7 @@ from typing import Annotated, Optional
 import typer
 from pydantic import ValidationError
 
-from ais.client.embedded import TRANSPORT_HELP
+from ais.client.cli_options import Genes, TrialRobot, Transport
 from ais.client.experiment.plan import CONTROLLERS, ExperimentSettings, PlannedTrial
 from ais.client.stopsignals import exit_code, stop_on_signals
 from ais.client.experiment.store import TrialRecord
@@ -129,9 +129,9 @@ def experiment_cmd(
     runs: Annotated[int, typer.Option("--runs", help="pairs of trials per world")] = 30,
     controllers: Annotated[str, typer.Option("--controllers", help="comma-separated controllers of each pair")]
     = ",".join(CONTROLLERS),
-    genes: Annotated[Optional[Path], typer.Option("--genes", help="genetic sequence file (default: shipped)")] = None,
+    genes: Genes = None,
     params: Annotated[Optional[Path], typer.Option("--params", help="controller params file (default: the paper's, client/data/params/paper.toml)")] = None,
-    robot: Annotated[str, typer.Option("--robot", help="platform the trials run on")] = "pioneer",
+    robot: TrialRobot = "pioneer",
     seed: Annotated[int, typer.Option("--seed", help="experiment seed (every trial's seeds derive from it)")] = 0,
     max_time: Annotated[
         Optional[float], typer.Option("--max-time", help="(s) trial time limit (default: each world's, 900 s)")
@@ -139,7 +139,7 @@ def experiment_cmd(
     workers: Annotated[
         int, typer.Option("--workers", help="local worker processes (default: one per CPU in process, one more"
                           " with --transport zenoh)")] = 0,
-    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
+    transport: Transport = "inproc",
     scheduler: Annotated[
         Optional[str], typer.Option("--scheduler", help="Dask scheduler address, e.g. tcp://HOST:8786")
     ] = None,

@@ -22,7 +22,8 @@ from typing import Annotated, Optional
 import typer
 from pydantic import ValidationError
 
-from ais.client.embedded import TRANSPORT_HELP, check_transport, default_workers
+from ais.client.cli_options import JsonSummary, Transport
+from ais.client.embedded import check_transport, default_workers
 from ais.client.errors import option_error
 from ais.client.ga.evolve import EvolveConfig, Progress, canonical_command, checkpoint_path_for, evolve
 from ais.client.ga.jobs import EvalSettings
@@ -122,7 +123,7 @@ def evolve_cmd(
         typer.Option("--workers", help="evaluation processes [default: one per CPU, here"
                      f" {_default_workers()}; one more with --transport zenoh]"),
     ] = None,
-    transport: Annotated[str, typer.Option("--transport", help=TRANSPORT_HELP)] = "inproc",
+    transport: Transport = "inproc",
     time_limit: Annotated[
         Optional[float], typer.Option("--time-limit", help="(s) simulated time limit of one evaluation [300]")
     ] = None,
@@ -136,7 +137,7 @@ def evolve_cmd(
         Optional[Path], typer.Option("--checkpoint", help="checkpoint file (default <out>.ckpt.json)")
     ] = None,
     resume: Annotated[bool, typer.Option("--resume", help="continue the run saved in the checkpoint")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    as_json: JsonSummary = False,
 ) -> None:
     """Evolve one behaviour per antigen with the RL-assisted GA (LTL phase) and write the genes."""
     from ais.client.controller.params import resolve_params

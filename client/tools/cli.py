@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Annotated, Optional
 import typer
 
 from ais.client.bus import server_bus
+from ais.client.cli_options import JsonSummary, Timeout
 from ais.proto.transport import DEFAULT_CONNECT
 
 if TYPE_CHECKING:
@@ -34,7 +35,6 @@ USER_ERRORS = (ValueError, TypeError, LookupError, ConnectionError, OSError, Tim
 
 Connect = Annotated[str, typer.Option("--connect", help="aisd endpoint, e.g. tcp/HOST:7447")]
 Prefix = Annotated[str, typer.Option("--prefix", help="key prefix")]
-Timeout = Annotated[float, typer.Option("--timeout", help="(s) bounded wait for the server")]
 Json = Annotated[bool, typer.Option("--json", help="JSON output (no progress bar)")]
 Config = Annotated[Optional[Path], typer.Option("--config", help="Zenoh JSON5 file for the session (TLS,"
                                                 " user/password; default $ZENOH_CONFIG)")]
@@ -195,7 +195,7 @@ def record(
     out: Annotated[Path, typer.Option("--out", help="MCAP file to write")],
     connect: Connect = DEFAULT_CONNECT, prefix: Prefix = "ais", timeout: Timeout = 5.0, config: Config = None,
     duration: Annotated[Optional[float], typer.Option("--duration", help="(s) wall time to record (default: until Ctrl-C)")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    as_json: JsonSummary = False,
     fmt: Annotated[str, typer.Option("--format", help="both (Foxglove's schemas and the wire bytes), foxglove"
                                      " (Foxglove only) or wire (the wire bytes only)")] = "both",
 ) -> None:
@@ -254,7 +254,7 @@ def replay(
     clock: Annotated[str, typer.Option("--clock", help="pace by auto, wall (arrival) or sim (simulated) time")] = "auto",
     wait: Annotated[bool, typer.Option("--wait/--no-wait", help="start when a subscriber appears")] = True,
     inputs: Annotated[bool, typer.Option("--inputs", help="publish recorded commands and step requests too")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="print a JSON summary as the last line")] = False,
+    as_json: JsonSummary = False,
     loop: Annotated[bool, typer.Option("--loop", help="play again from the start until Ctrl-C")] = False,
     start: Annotated[float, typer.Option("--start", help="(s) skip this much play time first")] = 0.0,
     topics: Annotated[Optional[list[str]], typer.Option(
