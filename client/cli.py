@@ -10,7 +10,8 @@ lays a Zenoh JSON5 file under the session, as ``aisd serve --config`` does: TLS,
 password (deploy/security.md). Bad input prints one line naming what is wrong and exits
 with code 2; Ctrl-C, SIGTERM or SIGHUP stops the robot, then exits with 128 + the signal
 number (130, 143, 129). More commands (``evolve``, ``experiment``, ``report``, ``export``,
-and the tools) register on the same ``app``.
+and the tools) register on the same ``app``. ``run`` collects its options (aliases in
+``ais.client.cli_options``) into a ``RunOptions`` and runs ``ais.client.run_command.run``.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@
 
 Bad input (unknown world, robot or driver, a bad file, a busy port) prints one line naming
 what is wrong and exits with code 2; Ctrl-C or SIGTERM stops the robots, closes the session
-and exits with code 0.
+and exits with code 0. ``serve`` and ``emulate`` collect their options (aliases in
+``ais.server.cli_options``) and run their bodies, ``ais.server.serve_command`` and
+``ais.server.emulate_command``.
 """
 
 from __future__ import annotations
