@@ -1,12 +1,15 @@
 """Two checkouts side by side: the engine and lockstep benchmarks of each, interleaved.
 
-    python bench/bench_ab_trees.py --a /path/venv-a/bin/python --b /path/venv-b/bin/python [--rounds 4]
+    python bench/perf/ab_trees.py --a /path/venv-a/bin/python --b /path/venv-b/bin/python [--rounds 4]
+                                  [--quick] [--json [FILE]]
 
 Each interpreter must have its own checkout installed (``pip install -e``); each round runs
-``bench_engine.py --sim-s 60`` and ``bench_lockstep.py --rounds 1`` of checkout A, then of B
-(B first in odd rounds), from the checkout each interpreter imports, and parses what they
-print. The machine is shared and its speed drifts, so the ratios are taken per round and the
-medians of those are printed. Use it for a before/after of a change in one sitting.
+``bench/perf/engine.py --sim-s 60`` and ``bench/perf/lockstep.py --rounds 1`` of checkout A,
+then of B (B first in odd rounds), from the checkout each interpreter imports, and parses what
+they print (a checkout from before bench/perf has them as ``bench/bench_engine.py`` and
+``bench/bench_lockstep.py``). The machine is shared and its speed drifts, so the ratios are
+taken per round and the medians of those are printed. Use it for a before/after of a change in
+one sitting. ``--quick``: one round of the engine script's own ``--quick`` only.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import re
 import statistics
 import subprocess
 from pathlib import Path
+
+from harness import Record, add_options, apply_quick, interleave
 
 PATTERNS = {
     "engine W2 x": r"Pioneer.*?step\+sample, whole run:\s+(\d+) x real time",
@@ -31,10 +36,23 @@ def _root(python: str) -> Path:
     return Path(out.stdout.strip())
 
 
-def _run(python: str, root: Path) -> dict[str, float]:
+def _scripts(root: Path, quick: bool) -> list[tuple[Path, list[str]]]:
+    """The engine and lockstep scripts of a checkout with their options (``quick``: the
+    engine's ``--quick`` alone)."""
+    perf = root / "bench" / "perf"
+    if (perf / "engine.py").exists():
+        engine, lockstep = perf / "engine.py", perf / "lockstep.py"
+    else:  # a checkout from before bench/ was split (issue 24)
+        engine, lockstep = root / "bench" / "bench_engine.py", root / "bench" / "bench_lockstep.py"
+    if quick:
+        return [(engine, ["--quick"] if engine.parent == perf else ["--sim-s", "2"])]
+    return [(engine, ["--sim-s", "60"]), (lockstep, ["--rounds", "1"])]
+
+
+def _run(python: str, root: Path, quick: bool = False) -> dict[str, float]:
     text = ""
-    for script, args in (("bench_engine.py", ["--sim-s", "60"]), ("bench_lockstep.py", ["--rounds", "1"])):
-        p = subprocess.run([python, str(root / "bench" / script), *args], capture_output=True, text=True, cwd=root)
+    for script, args in _scripts(root, quick):
+        p = subprocess.run([python, str(script), *args], capture_output=True, text=True, cwd=root)
         if p.returncode != 0:
             raise SystemExit(f"{python} {script} failed: {p.stderr[-2000:]}")
         text += p.stdout
@@ -51,24 +69,31 @@ def main() -> None:
     ap.add_argument("--a", required=True, help="python of checkout A (e.g. before)")
     ap.add_argument("--b", required=True, help="python of checkout B (e.g. after)")
     ap.add_argument("--rounds", type=int, default=4)
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), rounds=1)
+    rec = Record(__file__, args)
     roots = {"A": _root(args.a), "B": _root(args.b)}
     print(f"A: {roots['A']}\nB: {roots['B']}", flush=True)
-    res: dict[str, list[dict[str, float]]] = {"A": [], "B": []}
-    for k in range(args.rounds):
-        order = ("A", "B") if k % 2 == 0 else ("B", "A")
-        for side in order:
-            res[side].append(_run(args.a if side == "A" else args.b, roots[side]))
-        line = "  ".join(f"{n}: A {res['A'][-1].get(n, float('nan')):.0f} B {res['B'][-1].get(n, float('nan')):.0f}"
+
+    def show(k: int, row: dict[str, dict[str, float]]) -> None:
+        line = "  ".join(f"{n}: A {row['A'].get(n, float('nan')):.0f} B {row['B'].get(n, float('nan')):.0f}"
                          for n in PATTERNS)
         print(f"round {k + 1}: {line}", flush=True)
+
+    # A then B, B first in odd rounds
+    rounds = interleave({side: (lambda side=side: _run(args.a if side == "A" else args.b, roots[side], args.quick))
+                         for side in ("A", "B")}, args.rounds, alternate=True, each=show)
+    rec.rounds = rounds
     for name in PATTERNS:
-        a = [r[name] for r in res["A"] if name in r]
-        b = [r[name] for r in res["B"] if name in r]
-        ratios = [y / x for x, y in zip(a, b)]
-        if ratios:
+        a = [r["A"][name] for r in rounds if name in r["A"]]
+        b = [r["B"][name] for r in rounds if name in r["B"]]
+        if a and b:
+            med = rec.ratio(name, a, b)
+            ratios = rec.ratios[name]["per_round"]
+            rec.results[name] = {"A_median": statistics.median(a), "B_median": statistics.median(b)}
             print(f"{name:28s} A median {statistics.median(a):7.0f}  B median {statistics.median(b):7.0f}"
-                  f"  B/A per round {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f})")
+                  f"  B/A per round {', '.join(f'{r:.2f}' for r in ratios)} (median {med:.2f})")
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """A real-time trial on an emulated robot, as a user without a robot runs one, timed.
 
-    python bench/bench_emulated_trial.py [--robot pioneer|epuck] [--world W3] [--seed 0]
-                                         [--max-time 20] [--controller idiotypic] [--runs 1]
+    python bench/perf/emulated_trial.py [--robot pioneer|epuck] [--world W3] [--seed 0]
+                                        [--max-time 20] [--controller idiotypic] [--runs 1]
+                                        [--quick] [--json [FILE]]
 
 Per run, three processes as in deploy/real-robot.md: ``aisd emulate ROBOT --world W`` (the
 firmware on a pty over the simulated world), ``aisd serve --robot ROBOT --driver D --device
@@ -9,7 +10,7 @@ PTY`` (the real hardware driver, no world) and ``aisc run CONTROLLER --connect .
 T --json``. Prints how long the emulator took to print its pty, the server to log "ready",
 the trial's wall time, and the trial's result (profile, steps, selections, path from
 odometry); then stops the server and the emulator with SIGTERM and reports their exit codes
-and whether the robot got CLOSE (P2OS) before the emulator stopped.
+and whether the robot got CLOSE (P2OS) before the emulator stopped. ``--quick``: one 2 s trial.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from harness import Record, add_options, apply_quick
 
 HW = {"pioneer": ("p2os", "0xFF0000"), "epuck": ("epuck", "0x0000FF")}
 
@@ -95,12 +98,15 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=20.0)
     ap.add_argument("--controller", default="idiotypic", choices=["idiotypic", "rl"])
     ap.add_argument("--runs", type=int, default=1)
-    a = ap.parse_args()
+    add_options(ap)
+    a = apply_quick(ap.parse_args(), max_time=2.0, runs=1)
+    rec = Record(__file__, a)
     world = a.world or ("W3" if a.robot == "pioneer" else "E")
     with tempfile.TemporaryDirectory() as d:  # a clean working directory for the children
         os.chdir(d)
         for k in range(a.runs):
             r = run_once(a.robot, world, a.seed + k, a.max_time, a.controller)
+            rec.rounds.append(r)
             res = r["result"]
             print(f"run {k + 1}: pty after {r['pty_s']:.1f} s, server ready after {r['ready_s']:.1f} s;"
                   f" {a.max_time:g} s trial took {r['trial_wall_s']:.1f} s wall: profile {res['profile']},"
@@ -108,6 +114,7 @@ def main() -> None:
                   f" path {res['trajectory_length_m']:.2f} m (odometry), stop {res['stop_reason']};"
                   f" exit codes serve/emulate {r['exit_codes']}"
                   + (f", CLOSE reached the robot: {r['close_seen']}" if a.robot == "pioneer" else ""))
+    rec.finish(a.json)
 
 
 if __name__ == "__main__":

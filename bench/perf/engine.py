@@ -1,6 +1,6 @@
 """Engine speed: simulated seconds per wall second (x real time), run by hand.
 
-    python bench/bench_engine.py [--sim-s 600] [--physics-dt 0.025]
+    python bench/perf/engine.py [--sim-s 600] [--physics-dt 0.025] [--quick] [--json [FILE]]
 
 Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 (the world file when
 ais.drivers.sim.world_file is installed, else a synthetic room maze) at a 0.1 s control period,
@@ -9,7 +9,7 @@ E, IR wander. For each: engine.step() + engine.sample() together (the data as ai
 it; the wander reads the validated models outside the timing), and a breakdown over the
 same trajectory (physics = engine.step(), rangers, camera render, blobfinder, odometry
 message). Reported over the whole run and from the median step (robust to other load on the
-machine). Target: >= 2000x real time for step + sample.
+machine). Target: >= 2000x real time for step + sample. ``--quick``: 2 simulated s per case.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from ais.proto.common import Interface
 from ais.proto.position2d import Position2dCmd, Position2dData
 from ais.drivers.sim.engine import DEFAULT_PHYSICS_DT_S, Engine, RobotSlot
 from ais.drivers.sim.layout import SEG_MARKER, SEG_WALL, Layout
+from harness import Record, add_options, apply_quick
 
 
 def synthetic_maze(rooms_x: int = 4, rooms_y: int = 3, room_m: float = 3.0) -> Layout:
@@ -193,14 +194,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sim-s", type=float, default=600.0, help="simulated seconds per case")
     ap.add_argument("--physics-dt", type=float, default=DEFAULT_PHYSICS_DT_S, help="physics step [s]")
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), sim_s=2.0)
+    rec = Record(__file__, args)
     print(f"period 0.1 s, physics step {args.physics_dt} s, {args.sim_s:.0f} simulated s per case, "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (the median resists other load)")
     lay, src = load_layout("W2", synthetic_maze)
-    report(f"Pioneer, 16 sonars + camera/blobfinder, {src}", run("pioneer", lay, args.sim_s, args.physics_dt),
-           args.sim_s)
+    pioneer = run("pioneer", lay, args.sim_s, args.physics_dt)
+    report(f"Pioneer, 16 sonars + camera/blobfinder, {src}", pioneer, args.sim_s)
+    rec.results["pioneer"] = {"layout": src, "x_real_time": args.sim_s / pioneer["step+sample"], "seconds": pioneer}
     lay, src = load_layout("E", lambda: synthetic_maze(3, 2, 0.5))
-    report(f"e-puck, 8 IR + camera/blobfinder, {src}", run("epuck", lay, args.sim_s, args.physics_dt), args.sim_s)
+    epuck = run("epuck", lay, args.sim_s, args.physics_dt)
+    report(f"e-puck, 8 IR + camera/blobfinder, {src}", epuck, args.sim_s)
+    rec.results["epuck"] = {"layout": src, "x_real_time": args.sim_s / epuck["step+sample"], "seconds": epuck}
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":

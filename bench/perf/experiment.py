@@ -1,7 +1,7 @@
 """Benchmark: the paper's full reproduction on this machine, and the experiment's worker speed-up.
 
-    python bench/bench_experiment.py [--workers 1 2] [--rounds 1] [--runs 30] [--worlds W1 W2 W3 W4]
-                                     [--seed 1] [--genes FILE] [--out DIR] [--keep]
+    python bench/perf/experiment.py [--workers 1 2] [--rounds 1] [--runs 30] [--worlds W1 W2 W3 W4]
+                                    [--seed 1] [--genes FILE] [--out DIR] [--keep] [--quick] [--json [FILE]]
 
 Runs what a user runs, as separate ``aisc`` commands:
 1. ``aisc evolve --seed SEED --out DIR/genes.txt --json`` (skipped with ``--genes``),
@@ -16,6 +16,8 @@ every run stored the same results (it must: a trial depends only on its seeds), 
 reproduction's wall time (evolve + the experiment with the last workers value + report) against
 the issue's 5-minute target, and the machine's load before and after with a machine-speed
 reference (a fixed pure-Python loop, 0.75-0.80 ms on this machine when it is quiet).
+``--quick``: a 5 x 2 evolution of one generation of 5 s runs, then one pair of 10 s trials in
+W1 on one worker, and the report.
 """
 
 from __future__ import annotations
@@ -25,12 +27,14 @@ import json
 import os
 import shutil
 import sqlite3
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from harness import Record, add_options, apply_quick, machine_line
+from harness import machine as machine_now
 
 TARGET_S = 300.0
 SPEEDUP_TARGET = 1.8
@@ -38,22 +42,9 @@ _RESULT_COLUMNS = ("world", "controller", "pair", "world_seed", "controller_seed
                    "collisions", "contacts", "idiotypic_difference_rate", "selections", "antigen_periods", "trajectory")
 
 
-def cpu_reference(n: int = 30) -> float:
-    """[s] median time of a fixed pure-Python loop: how fast this machine runs right now."""
-    per = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        acc = 0
-        for i in range(20000):
-            acc += i * i
-        per.append(time.perf_counter() - t0)
-    return statistics.median(per)
-
-
 def machine() -> str:
     """Load average and the reference loop, for the record."""
-    la = os.getloadavg()
-    return f"load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}, reference loop {cpu_reference() * 1e3:.2f} ms"
+    return machine_line(machine_now())
 
 
 def aisc(*args: str) -> tuple[float, dict]:
@@ -88,7 +79,12 @@ def main() -> None:
     ap.add_argument("--genes", type=Path, default=None, help="use this genes file instead of evolving one")
     ap.add_argument("--out", type=Path, default=None, help="folder for genes, databases, report (default: temp)")
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), workers=[1], rounds=1, runs=1, worlds=["W1"])
+    rec = Record(__file__, args)
+    # --quick: the same commands at tiny sizes
+    evolve_sizes = ["--populations", "5", "--size", "2", "--generations", "1", "--time-limit", "5"] if args.quick else []
+    trial_sizes = ["--max-time", "10"] if args.quick else []
 
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_experiment_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -98,7 +94,7 @@ def main() -> None:
     genes = args.genes
     if genes is None:
         genes = out / "genes.txt"
-        evolve_s, ev = aisc("evolve", "--seed", str(args.seed), "--out", str(genes), "--json")
+        evolve_s, ev = aisc("evolve", "--seed", str(args.seed), "--out", str(genes), "--json", *evolve_sizes)
         print(f"1. aisc evolve --seed {args.seed}: {evolve_s:.1f} s wall, {ev.get('evaluations')} evaluations,"
               f" generations {ev.get('generations')}", flush=True)
     else:
@@ -111,8 +107,10 @@ def main() -> None:
             for f in out.glob(f"{db.name}*"):
                 f.unlink()
             wall, s = aisc("experiment", *worlds, "--runs", str(args.runs), "--genes", str(genes), "--seed",
-                           str(args.seed), "--db", str(db), "--workers", str(w), "--json")
+                           str(args.seed), "--db", str(db), "--workers", str(w), "--json", *trial_sizes)
             runs.append((w, wall, s, db))
+            rec.rounds.append({"round": r + 1, "workers": w, "wall_s": wall, "summary": s,
+                               "trial_wall_s_per_world": trial_walls(db)})
             per_world = ", ".join(f"{k} {v:.0f} s" for k, v in trial_walls(db).items())
             print(f"2. round {r + 1}: aisc experiment --workers {w}: {wall:.1f} s wall, {s['ok']} trials ok,"
                   f" {s['errors']} errors; trial wall time per world (summed over workers): {per_world};"
@@ -129,7 +127,8 @@ def main() -> None:
     first = args.workers[0]
     for w in args.workers[1:]:
         ratios = [a[1] / b[1] for a, b in zip([x for x in runs if x[0] == first], [x for x in runs if x[0] == w])]
-        sp = statistics.median(ratios)
+        sp = rec.ratio(f"speed-up workers {first} -> {w}", [x[1] for x in runs if x[0] == w],
+                       [x[1] for x in runs if x[0] == first])
         spread = f" (rounds {', '.join(f'{x:.2f}' for x in ratios)})" if len(ratios) > 1 else ""
         print(f"speed-up workers {first} -> {w}: {sp:.2f} x{spread}"
               + (f"; target >= {SPEEDUP_TARGET} x: {'met' if sp >= SPEEDUP_TARGET else 'NOT met'}"
@@ -142,11 +141,14 @@ def main() -> None:
     print(f"full reproduction ({what}experiment --workers {runs[-1][0]} + report): {full:.1f} s"
           f" (target {TARGET_S:.0f} s: {'met' if full < TARGET_S else 'NOT met'})")
     print(f"after: {machine()}")
+    rec.results = {"evolve_s": evolve_s, "report_s": report_s, "full_reproduction_s": full, "target_s": TARGET_S,
+                   "same_results": same, "trials": len(ref)}
     print((report_dir / "table3.md").read_text())
     print((report_dir / "table4.md").read_text())
     print((report_dir / "difference_rate.md").read_text())
     if args.out is None and not args.keep:
         shutil.rmtree(out)
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":

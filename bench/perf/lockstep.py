@@ -1,6 +1,7 @@
 """Lockstep benchmark: engine alone, closed loop over tcp, and raw Zenoh round trips, side by side.
 
-    python bench/bench_lockstep.py [--rounds 5] [--steps 400] [--trial-s 900] [--world W2]
+    python bench/perf/lockstep.py [--rounds 5] [--steps 400] [--trial-s 900] [--world W2]
+                                  [--quick] [--json [FILE]]
 
 (a) Engine.command() + step() + sample() + task_bodies() in-process (the node's engine
     work per step): simulated s per wall s.
@@ -34,7 +35,8 @@ is the median step minus the engine time of those same steps, as aisd measured i
 ping-pong of the same round. Also the server's own time per step and its resident memory
 (VmRSS), a machine-speed reference per round, and the median step of each 300-step stretch
 of the trials: within one trial these went from 202 to 642 us on this VM, so the fastest
-stretch shows what the loop does while the host leaves it alone.
+stretch shows what the loop does while the host leaves it alone. ``--quick``: one round of 50
+steps, 5 s trials, and (t) stopped at 5 s.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ from ais.client.embedded import EmbeddedServer, free_tcp_port
 from ais.proto.cpus import available_cpus, keep_threads_off
 from ais.proto.position2d import Position2dCmd
 from ais.proto.transport import open_session, session_config
+from harness import Record, add_options, apply_quick, cpu_reference, interleave
 
 BLOCK = zenoh.CongestionControl.BLOCK
 PAYLOAD = b"x" * 64
@@ -160,11 +163,12 @@ class ClosedLoop:
 class MainTrial:
     """(t) the main job's trial, on a warm server of its own (``transport`` inproc or zenoh)."""
 
-    def __init__(self, transport: str) -> None:
+    def __init__(self, transport: str, max_time_s: float | None = None) -> None:
         from ais.client.embedded import open_embedded
         from ais.client.trial import TrialSpec, run_trial
 
-        self._run_trial, self.spec = run_trial, TrialSpec(robot="pioneer", controller="idiotypic", seed=0)
+        self._run_trial = run_trial
+        self.spec = TrialSpec(robot="pioneer", controller="idiotypic", seed=0, max_time_s=max_time_s)
         self.emb = open_embedded("W2", ["pioneer"], seed=0, transport=transport)
         self.run()  # warm: numba's kernels, the caches
 
@@ -264,22 +268,6 @@ class RawZenoh:
             self.proc.kill()
 
 
-def cpu_reference(n: int = 30) -> float:
-    """[s] median time of a fixed pure-Python loop: how fast this machine runs right now.
-
-    Printed per round beside the parts: on a shared VM it moves by up to 2x from one second
-    to the next, and the parts move with it.
-    """
-    per = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        acc = 0
-        for i in range(20000):
-            acc += i * i
-        per.append(time.perf_counter() - t0)
-    return statistics.median(per)
-
-
 def _med(xs: list[float]) -> float:
     return statistics.median(xs)
 
@@ -295,18 +283,19 @@ def _windows(per: list[float]) -> list[float]:
 PARTS = ("engine", "loop", "pinned", "raw", "inproc", "trial-inproc", "trial-zenoh")
 
 
-def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: float) -> None:
+def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: float, quick: bool = False) -> None:
     """One part in this process: a JSON line of results per 'go' line on stdin.
 
     (a), (c), (d) run ``steps`` each round; the closed loops one trial of ``trial_s``
-    simulated seconds, in steps of the world's own control period.
+    simulated seconds, in steps of the world's own control period; (t) the whole main
+    trial (``quick``: stopped at ``trial_s``).
     """
     if kind == "engine":
         eng = EngineLoop(world)
         run = lambda: {"a": eng.run(steps), "a_idle": eng.run(steps // 4, idle_s=0.0005)}  # noqa: E731
         close = lambda: eng.eng.close() or {}  # noqa: E731
     elif kind.startswith("trial-"):
-        trial = MainTrial(kind.removeprefix("trial-"))
+        trial = MainTrial(kind.removeprefix("trial-"), max_time_s=trial_s if quick else None)
         run, close = trial.run, trial.close
     elif kind in ("loop", "pinned", "inproc"):
         loop = ClosedLoop(world, cpu=cpu if kind == "pinned" else None, inproc=kind == "inproc")
@@ -334,11 +323,14 @@ def part_child(kind: str, world: str, steps: int, cpu: int | None, trial_s: floa
 class Part:
     """A part running in its own process (see :func:`part_child`)."""
 
-    def __init__(self, kind: str, world: str, steps: int, cpu: int | None, trial_s: float) -> None:
+    def __init__(self, kind: str, world: str, steps: int, cpu: int | None, trial_s: float,
+                 quick: bool = False) -> None:
         cmd = [sys.executable, __file__, "--part", kind, "--world", world, "--steps", str(steps),
                "--trial-s", str(trial_s)]
         if cpu is not None:
             cmd += ["--cpu", str(cpu)]
+        if quick:
+            cmd.append("--quick")
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         if self.proc.stdout.readline().strip() != "ready":  # type: ignore[union-attr]
             raise RuntimeError(f"bench part {kind!r} did not start")
@@ -365,6 +357,20 @@ def _spread(xs: list[float]) -> str:
     return f"{pct}  max {srt[-1] * 1e6:.0f}"
 
 
+def _round_record(row: dict) -> dict:
+    """One round's figures for the JSON record (medians, not every step's time)."""
+    out = {"ref_ms": row["ref"] * 1e3, "a_median_us": _med(row["a"]) * 1e6,
+           "a_idle_median_us": _med(row["a_idle"]) * 1e6}
+    for name in ("b", "p", "i"):
+        if name in row:
+            out.update({f"{name}_x_real_time": len(row[name]) * row["period"] / row[f"{name}_wall"],
+                        f"{name}_median_step_us": _med(row[name]) * 1e6, f"{name}_engine_us": row[f"{name}_eng"] * 1e6})
+    out.update({"b_busy_us": row["b_busy"] * 1e6, "t_inproc_x_real_time": row["ti"], "t_zenoh_x_real_time": row["tz"],
+                "t_summary": row["ti_summary"], "t_same_result": row["ti_summary"] == row["tz_summary"],
+                "c_median_us": _med(row["c"]) * 1e6, "d_median_us": _med(row["d"]) * 1e6})
+    return out
+
+
 def main() -> None:
     """Run (a)-(d) and (p) interleaved and print the comparison."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -376,48 +382,59 @@ def main() -> None:
     ap.add_argument("--far-end", metavar="ENDPOINT", help=argparse.SUPPRESS)
     ap.add_argument("--part", choices=PARTS, help=argparse.SUPPRESS)
     ap.add_argument("--cpu", type=int, help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), rounds=1, steps=50, trial_s=5.0)
     if args.far_end:
         far_end(args.far_end)
         return
     if args.part:
-        part_child(args.part, args.world, args.steps, args.cpu, args.trial_s)
+        part_child(args.part, args.world, args.steps, args.cpu, args.trial_s, args.quick)
         return
+    rec = Record(__file__, args)
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world}; {args.rounds} rounds of"
           f" (a) {args.steps} steps, (b) and (p) a {args.trial_s:g} s trial, (c) and (d) {args.steps} round trips;"
           f" {os.cpu_count()} cpus")
     cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
-    eng, raw = (Part(kind, args.world, args.steps, None, args.trial_s) for kind in ("engine", "raw"))
-    loop = Part("loop", args.world, args.steps, None, args.trial_s)
-    inproc = Part("inproc", args.world, args.steps, None, args.trial_s)
-    pinned = Part("pinned", args.world, args.steps, cpu, args.trial_s) if cpu is not None else None
-    t_in, t_zen = (Part(f"trial-{t}", args.world, args.steps, None, args.trial_s) for t in ("inproc", "zenoh"))
+    eng, raw = (Part(kind, args.world, args.steps, None, args.trial_s, args.quick) for kind in ("engine", "raw"))
+    loop = Part("loop", args.world, args.steps, None, args.trial_s, args.quick)
+    inproc = Part("inproc", args.world, args.steps, None, args.trial_s, args.quick)
+    pinned = Part("pinned", args.world, args.steps, cpu, args.trial_s, args.quick) if cpu is not None else None
+    t_in, t_zen = (Part(f"trial-{t}", args.world, args.steps, None, args.trial_s, args.quick)
+                   for t in ("inproc", "zenoh"))
     rows: list[dict] = []
+    # The parts take turns in this order, one round each (the harness's interleave).
+    parts = {"ref": cpu_reference, "engine": eng.run, "loop": loop.run, "raw": raw.run}
+    if pinned is not None:
+        parts["pinned"] = pinned.run
+    parts.update({"inproc": inproc.run, "ti": t_in.run, "tz": t_zen.run})
+
+    def one_round(r: int, got: dict) -> None:
+        row = {"ref": got["ref"], **got["engine"]}
+        b = got["loop"]
+        row.update(b=b["per"], b_wall=b["wall"], b_eng=b["engine"], b_busy=b["busy"], period=b["period"])
+        row.update(got["raw"])
+        if pinned is not None:
+            p = got["pinned"]
+            row.update(p=p["per"], p_wall=p["wall"], p_eng=p["engine"])
+        i = got["inproc"]
+        row.update(i=i["per"], i_wall=i["wall"], i_eng=i["engine"])
+        for name in ("ti", "tz"):
+            row.update({name: got[name]["sim_s"] / got[name]["wall"], f"{name}_summary": got[name]["summary"]})
+        rows.append(row)
+        rec.rounds.append(_round_record(row))
+        line = (f"  round {r + 1}: ref {row['ref'] * 1e3:.2f} ms  a {_med(row['a']) * 1e6:3.0f}"
+                f"  b {len(row['b']) * row['period'] / row['b_wall']:4.0f} x (median step {_med(row['b']) * 1e6:3.0f},"
+                f" engine {row['b_eng'] * 1e6:3.0f})")
+        if pinned is not None:
+            line += (f"  p {len(row['p']) * row['period'] / row['p_wall']:4.0f} x (median step"
+                     f" {_med(row['p']) * 1e6:3.0f}, engine {row['p_eng'] * 1e6:3.0f})")
+        line += f"  i {len(row['i']) * row['period'] / row['i_wall']:4.0f} x"
+        line += f"  t {row['ti']:4.0f} x in process, {row['tz']:4.0f} x zenoh"
+        line += f"  c {_med(row['c']) * 1e6:3.0f}  d {_med(row['d']) * 1e6:3.0f} us"
+        print(line, flush=True)
+
     try:
-        for r in range(args.rounds):
-            row = {"ref": cpu_reference(), **eng.run()}
-            got = loop.run()
-            row.update(b=got["per"], b_wall=got["wall"], b_eng=got["engine"], b_busy=got["busy"], period=got["period"])
-            row.update(raw.run())
-            if pinned is not None:
-                got = pinned.run()
-                row.update(p=got["per"], p_wall=got["wall"], p_eng=got["engine"])
-            got = inproc.run()
-            row.update(i=got["per"], i_wall=got["wall"], i_eng=got["engine"])
-            for name, part in (("ti", t_in), ("tz", t_zen)):
-                got = part.run()
-                row.update({name: got["sim_s"] / got["wall"], f"{name}_summary": got["summary"]})
-            rows.append(row)
-            line = (f"  round {r + 1}: ref {row['ref'] * 1e3:.2f} ms  a {_med(row['a']) * 1e6:3.0f}"
-                    f"  b {len(row['b']) * row['period'] / row['b_wall']:4.0f} x (median step {_med(row['b']) * 1e6:3.0f},"
-                    f" engine {row['b_eng'] * 1e6:3.0f})")
-            if pinned is not None:
-                line += (f"  p {len(row['p']) * row['period'] / row['p_wall']:4.0f} x (median step"
-                         f" {_med(row['p']) * 1e6:3.0f}, engine {row['p_eng'] * 1e6:3.0f})")
-            line += f"  i {len(row['i']) * row['period'] / row['i_wall']:4.0f} x"
-            line += f"  t {row['ti']:4.0f} x in process, {row['tz']:4.0f} x zenoh"
-            line += f"  c {_med(row['c']) * 1e6:3.0f}  d {_med(row['d']) * 1e6:3.0f} us"
-            print(line, flush=True)
+        interleave(parts, args.rounds, each=one_round)
     finally:
         rss = loop.close()["rss_kib"]
         inproc.close(), t_in.close(), t_zen.close()
@@ -440,6 +457,10 @@ def main() -> None:
         steps = [x for row in rows for x in row[name]]
         eng_s = _med([row[f"{name}_eng"] for row in rows])
         over = [(_med(row[name]) - row[f"{name}_eng"]) / _med(row["c"]) for row in rows]
+        rec.ratio(f"{name} lockstep overhead / ping-pong", [_med(row["c"]) for row in rows],
+                  [_med(row[name]) - row[f"{name}_eng"] for row in rows])
+        rec.results[f"{name}_x_real_time"] = _med(xs)
+        rec.results[f"{name}_median_step_us"] = _med(steps) * 1e6
         print(f"{label:22s} a {args.trial_s:g} s trial ({len(rows[0][name])} steps) in {_med([row[f'{name}_wall'] for row in rows]):.2f} s wall ="
               f" {_med(xs):.0f} x real time (median of rounds; rounds {', '.join(f'{x:.0f}' for x in xs)})"
               + ("   [target >= 400x]" if name == "b" else ""))
@@ -454,6 +475,9 @@ def main() -> None:
               f" (rounds {', '.join(f'{x:.2f}' for x in over)})" + ("   [target <= 1.5x]" if name == "b" else ""))
     ti, tz = [row["ti"] for row in rows], [row["tz"] for row in rows]
     same = all(row["ti_summary"] == row["tz_summary"] for row in rows)
+    rec.ratio("t in process / zenoh", tz, ti)
+    rec.results.update({"a_median_us": a * 1e6, "t_inproc_x_real_time": _med(ti), "t_zenoh_x_real_time": _med(tz),
+                        "t_same_result": same, "c_median_us": c * 1e6, "server_rss_mib": rss / 1024})
     print(f"(t) the main job's W2 trial: in process {_med(ti):.0f} x real time (rounds {', '.join(f'{x:.0f}' for x in ti)}),"
           f" over zenoh {_med(tz):.0f} x (rounds {', '.join(f'{x:.0f}' for x in tz)}); ratio"
           f" {_med([a / b for a, b in zip(ti, tz)]):.2f} x; same result on both: {same}   [target in process >= 1500x]")
@@ -466,6 +490,7 @@ def main() -> None:
     print(f"server resident memory (VmRSS): {rss / 1024:.1f} MiB")
     refs = [row["ref"] for row in rows]
     print(f"machine speed (ref, a fixed Python loop, per round): {min(refs) * 1e3:.2f}-{max(refs) * 1e3:.2f} ms")
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":

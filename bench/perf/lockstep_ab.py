@@ -1,14 +1,15 @@
 """Interleaved A/B of process-level settings for the lockstep closed loop.
 
-    python bench/bench_lockstep_ab.py [--rounds 10] [--steps 300] VARIANT=ENV ...
+    python bench/perf/lockstep_ab.py [--rounds 10] [--steps 300] [--quick] [--json [FILE]] VARIANT=ENV ...
 
 Each VARIANT runs in its own client process with its own embedded lockstep aisd (W2, one
 Pioneer), so settings read once per process (``ZENOH_RUNTIME``) can differ between them. ENV
 is ``NAME:VALUE,NAME:VALUE`` or ``-`` for none; the name ``CPU`` gives the server ``--cpu``
 and keeps the client off that CPU. The variants take turns, one round of ``--steps`` each
 (this VM's speed drifts from minute to minute), and the median step of each round is printed.
+``--quick``: one round of 20 steps (and, without variants, two identical ones, ``a=- b=-``).
 
-    python bench/bench_lockstep_ab.py 'old=ZENOH_RUNTIME:(rx: (worker_threads: 2))' new=-
+    python bench/perf/lockstep_ab.py 'old=ZENOH_RUNTIME:(rx: (worker_threads: 2))' new=-
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import statistics
 import subprocess
 import sys
 import time
+
+from harness import Record, add_options, apply_quick, interleave
 
 
 def child(steps: int) -> None:
@@ -88,10 +91,14 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=10)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), rounds=1, steps=20)
     if args.child:
         child(args.steps)
         return
+    if args.quick and not args.variants:
+        args.variants = ["a=-", "b=-"]
+    rec = Record(__file__, args)
     if len(args.variants) < 2:
         ap.error("give at least two VARIANT=ENV")
     kids: dict[str, subprocess.Popen] = {}
@@ -106,22 +113,30 @@ def main() -> None:
         )
         assert proc.stdout is not None and proc.stdout.readline().strip() == "ready", name
         kids[name] = proc
-    rounds: dict[str, list[float]] = {name: [] for name in kids}
-    try:
-        for _ in range(args.rounds):
-            for name, proc in kids.items():
-                assert proc.stdin is not None and proc.stdout is not None
-                proc.stdin.write("go\n")
-                proc.stdin.flush()
-                rounds[name].append(float(proc.stdout.readline()))
+    def one_round(proc: subprocess.Popen) -> float:
+        assert proc.stdin is not None and proc.stdout is not None
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
+        return float(proc.stdout.readline())
+
+    try:  # the variants take turns, one round each
+        rec.rounds = interleave({name: (lambda proc=proc: one_round(proc)) for name, proc in kids.items()},
+                                args.rounds)
     finally:
         for proc in kids.values():
             if proc.stdin is not None:
                 proc.stdin.write("stop\n")
                 proc.stdin.flush()
             proc.wait(timeout=60)
+    rounds = {name: [row[name] for row in rec.rounds] for name in kids}
     for name, xs in rounds.items():
         print(f"{name}: median step {statistics.median(xs):.0f} us  (rounds: {' '.join(f'{x:.0f}' for x in xs)})")
+    first = next(iter(rounds))
+    for name, xs in rounds.items():
+        rec.results[name] = {"median_step_us": statistics.median(xs)}
+        if name != first:
+            rec.ratio(f"{name} / {first}", rounds[first], xs)
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Soak: an aisd under several clients' sustained commands and data reads for minutes.
 
-    python bench/bench_soak.py [--duration 180] [--robots 3] [--observers 2] [--speed 5]
-                               [--sample-every 10] [--churn-every 2] [--json]
+    python bench/perf/soak.py [--duration 180] [--robots 3] [--observers 2] [--speed 5]
+                              [--sample-every 10] [--churn-every 2] [--quick] [--json [FILE]]
 
 One real-time aisd (an embedded server on a free 127.0.0.1 port, world W1, ``--robots``
 Pioneers) and, each in its own spawned process: one controller per robot (read every frame,
@@ -16,13 +16,14 @@ mean wall time of a step (engine, encoding and puts) over the interval; and each
 process's VmRSS. At the end it fits a line to the second half of each series and prints
 whether anything grows without bound: a series counts as growing when its fitted rise over
 the second half exceeds both 5 % of its level and an absolute floor (2 MB of memory, 25 us
-of step time, one thread), so noise and one-off allocations at start-up do not count.
+of step time, one thread), so noise and one-off allocations at start-up do not count. It
+exits 1 when something grows. ``--quick``: 4 s, one controller, one observer, churn every
+1.5 s, a sample a second (too short for a verdict: it exits 0 whatever it says).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import multiprocessing as mp
 import os
@@ -31,6 +32,8 @@ import statistics
 import sys
 import time
 from dataclasses import dataclass, field
+
+from harness import Record, add_options, apply_quick
 
 
 def rss_mb(pid: int) -> float:
@@ -143,8 +146,9 @@ def main() -> int:
     ap.add_argument("--speed", type=float, default=5.0, help="real-time multiple of the server")
     ap.add_argument("--sample-every", type=float, default=10.0, help="(s) between samples")
     ap.add_argument("--churn-every", type=float, default=2.0, help="(s) between connect-read-leave clients; 0: none")
-    ap.add_argument("--json", action="store_true", help="print the samples and verdicts as one JSON object last")
-    a = ap.parse_args()
+    add_options(ap)
+    a = apply_quick(ap.parse_args(), duration=4.0, robots=1, observers=1, sample_every=1.0, churn_every=1.5)
+    rec = Record(__file__, a)
     if not (a.duration > 0 and a.sample_every > 0 and 1 <= a.robots <= 3 and a.observers >= 0 and a.speed > 0):
         ap.error("--duration and --sample-every > 0, --robots 1..3, --observers >= 0, --speed > 0")
 
@@ -225,10 +229,11 @@ def main() -> int:
         print(line)
     growing = [line for g, line in checks if g]
     print("verdict: " + ("something grows: " + "; ".join(growing) if growing else "nothing grows without bound"))
-    if a.json:
-        print(json.dumps({"samples": [s.__dict__ for s in samples], "verdicts": [line for _, line in checks],
-                          "growing": bool(growing), "client_loops": loops}))
-    return 1 if growing else 0
+    rec.rounds = [s.__dict__ for s in samples]
+    rec.results = {"verdicts": [line for _, line in checks], "growing": bool(growing), "client_loops": loops,
+                   "steps": final.steps, "commands": final.commands, "exit_code": code}
+    rec.finish(a.json)
+    return 1 if growing and not a.quick else 0
 
 
 if __name__ == "__main__":

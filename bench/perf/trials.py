@@ -1,8 +1,9 @@
 """Benchmark: completion rate and median time of the controller over seeds, per world.
 
-    python bench/bench_trials.py [--worlds W1 W2 E] [--controllers idiotypic rl] [--seeds 10]
-                                 [--first-seed 1] [--workers 2] [--max-time 900] [--genes FILE]
-                                 [--params FILE] [--set network.k1=0.6 ...] [--per-trial] [--json]
+    python bench/perf/trials.py [--worlds W1 W2 E] [--controllers idiotypic rl] [--seeds 10]
+                                [--first-seed 1] [--workers 2] [--max-time 900] [--genes FILE]
+                                [--params FILE] [--set network.k1=0.6 ...] [--per-trial]
+                                [--quick] [--json [FILE]]
 
 Every trial is what ``aisc run CONTROLLER --world W --robot R --seed S`` runs (default genes,
 an embedded lockstep aisd, the world's time limit), the robot being the platform the world
@@ -13,18 +14,21 @@ seeds - 1 give the controller's random choices and the world's layout. Trials ru
 Per world and controller it prints: completed k/n, the median time of the completed trials,
 the median time over all trials with a failure counted at the limit, and the medians of
 collisions (onsets of antigens 6-8), physical contacts and the idiotypic difference rate e.
+``--json``: the summaries and every trial's figures in the run's record. ``--quick``: one 5 s
+idiotypic trial in W1 on one worker.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
 import os
 import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from harness import Record, add_options, apply_quick
 
 
 @dataclass(frozen=True)
@@ -105,8 +109,9 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                     help="override params values, e.g. network.clip_p=false reward.eta=0.1")
     ap.add_argument("--per-trial", action="store_true", help="print one line per trial as it ends")
-    ap.add_argument("--json", action="store_true", help="print each summary as a JSON line too")
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), worlds=["W1"], controllers=["idiotypic"], seeds=1, workers=1, max_time=5.0)
+    rec = Record(__file__, args)
 
     from ais.drivers.sim.world_file import load_world
 
@@ -148,13 +153,15 @@ def main() -> None:
                 print(f"{w:5s} {c:10s} no trial ran")
                 continue
             s = summarise(group)
+            rec.results.setdefault("summaries", []).append(s)
             print(f"{s['world']:5s} {c:10s} {s['robot']:8s} {s['completed']:3d}/{s['trials']:<3d} "
                   f"{_fmt(s['median_time_completed_s'], '10.1f')} {_fmt(s['median_time_all_s'], '10.1f')} "
                   f"{_fmt(s['median_collisions'], '8.1f')} {_fmt(s['median_contacts'], '8.1f')} "
                   f"{_fmt(s['median_idiotypic_difference_rate'], '6.2f')}  {s['seeds_failed']}")
-            if args.json:
-                print(json.dumps(s))
     print(f"{len(jobs)} trials in {wall:.0f} s wall" + (f", {len(errors)} did not run (errors above)" if errors else ""))
+    rec.rounds = rows
+    rec.results.update({"wall_s": wall, "errors": errors})
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":
