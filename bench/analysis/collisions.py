@@ -2,12 +2,13 @@
 onsets, their presentations (selections made for antigens 6-8), the periods they lasted and
 the physical contacts, and for every contact what the sonar showed just before it.
 
-    python bench/collisions.py [--worlds W1 W2 W3 W4] [--seeds 1 2 3] [--controllers idiotypic rl]
-        [--params FILE]
+    python bench/analysis/collisions.py [--worlds W1 W2 W3 W4] [--seeds 1 2 3] [--controllers idiotypic rl]
+        [--params FILE] [--workers 2] [--quick]
 
 A contact onset is "unseen" when no obstacle or collision antigen (3-8) was presented in the
 1 s before it (the sonar cones missed what the body hit), "seen late" when one was but the
 robot still hit, and "escaping" when the antigen was already a collision when it began.
+``--quick``: one 10 s idiotypic trial in W1.
 """
 
 from __future__ import annotations
@@ -18,15 +19,16 @@ import statistics
 import sys
 from pathlib import Path
 
+from common import add_quick, apply_quick
 
-def run_one(job: tuple[str, str, int, object]) -> dict:
+
+def run_one(job: tuple[str, str, int, object, float | None]) -> dict:
     """One trial with a per-step record of antigens and contacts."""
     from ais.client.controller.main import MainModule
-    from ais.client.embedded import EmbeddedServer
-    from ais.client.player import PlayerClient
+    from ais.client.embedded import open_embedded
     from ais.client.trial import TrialSpec, run_trial
 
-    world, controller, seed, params = job
+    world, controller, seed, params, max_time_s = job
     steps: list[tuple[float, int, int, float]] = []  # (t, antigen 1-8, contacts so far, v)
     last_v = [0.0]
 
@@ -39,10 +41,10 @@ def run_one(job: tuple[str, str, int, object]) -> dict:
     def on_step(t, perc, main, ts) -> None:
         steps.append((t, int(main.antigen), int(ts.contacts) if ts is not None else -1, last_v[0]))
 
-    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, params=params)  # type: ignore[arg-type]
-    with EmbeddedServer(world, ["pioneer"], lockstep=True, seed=seed) as srv:
-        with PlayerClient(srv.endpoint, prefix=srv.prefix, timeout_s=30) as client:
-            r = run_trial(client, spec, main_factory=Recording, on_step=on_step)
+    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, params=params,  # type: ignore[arg-type]
+                     max_time_s=max_time_s)
+    with open_embedded(world, ["pioneer"], seed=seed) as emb:  # in process: the same trial as over Zenoh
+        r = run_trial(emb.client, spec, main_factory=Recording, on_step=on_step)
     unseen = late = escaping = 0
     speeds = []
     for k in range(1, len(steps)):
@@ -69,11 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--controllers", nargs="+", default=["idiotypic", "rl"])
     ap.add_argument("--params", type=Path)
     ap.add_argument("--workers", type=int, default=2)
-    a = ap.parse_args(argv)
+    add_quick(ap, "one 10 s idiotypic trial in W1, seed 1")
+    a = apply_quick(ap.parse_args(argv), worlds=["W1"], seeds=[1], controllers=["idiotypic"], workers=1)
+    max_time_s = 10.0 if a.quick else None
     from ais.client.controller.params import resolve_params
 
     params = resolve_params(a.params)
-    jobs = [(w, c, s, params) for w in a.worlds for c in a.controllers for s in a.seeds]
+    jobs = [(w, c, s, params, max_time_s) for w in a.worlds for c in a.controllers for s in a.seeds]
     with mp.get_context("spawn").Pool(a.workers) as pool:
         rows = pool.map(run_one, jobs, chunksize=1)
     print(f"{'world':5s} {'ctrl':9s} {'seed':>4s} {'t [s]':>6s} {'onsets':>6s} {'present.':>8s} {'periods':>7s}"

@@ -1,6 +1,6 @@
 """Tables 3 and 4 of several protocol runs side by side, one row per world and run.
 
-    python bench/protocol_summary.py DB [DB ...] [--label-from-name]
+    python bench/analysis/protocol_summary.py DB [DB ...] [--compact]
 
 Each DB is an ``aisc experiment`` database (one experiment each). Per world and run it prints
 the idiotypic and RL-only median collision presentations and physical contacts, the fail

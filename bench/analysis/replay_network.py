@@ -1,7 +1,7 @@
 """Replay the immune network alone (no world): how e responds to b, k1, k2, phi and RL noise.
 
-    python bench/replay_network.py [--genes FILE] [--selections 600] [--noise 0 0.02] [--seeds 5]
-        [--spread] [--write FILE]
+    python bench/analysis/replay_network.py [--genes FILE] [--selections 600] [--noise 0 0.02] [--seeds 5]
+        [--spread] [--write FILE] [--quick]
 
 Each replay presents ``--selections`` antigens drawn uniformly from 1-8 to an ImmuneNetwork
 built from the genes and, after each selection, adds a normal draw of sd ``noise`` to the
@@ -9,7 +9,8 @@ chosen antibody's P (a stand-in for the reward, with no bias). It prints mean e 
 ``--seeds`` replays for each parameter value, one at a time around the paper's. ``--spread``
 first replaces the scores so that every set holds the idiotope (the column minimum) in some
 column: what an LTL phase with "strengths and weaknesses" in every set would give. ``--write``
-writes those genes to a file instead (to run them in the worlds).
+writes those genes to a file instead (to run them in the worlds). ``--quick``: one replay of 50
+selections per value, without noise.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 from ais.client.controller.genes import GeneticSequence, read_genes, default_genes_path
 from ais.client.controller.network import ImmuneNetwork
 from ais.client.controller.params import NetworkParams, parse_override
+from common import add_quick, apply_quick
 
 GRID = {
     "b": [50.0, 100.0, 200.0, 500.0, 1000.0],
@@ -70,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spread", action="store_true")
     ap.add_argument("--write", type=Path, default=None, help="write the (spread) genes to this file and stop")
     ap.add_argument("--set", nargs="*", default=[], help="network overrides key=value (e.g. clip_p=false)")
-    a = ap.parse_args(argv)
+    add_quick(ap, "one replay of 50 selections per value, noise 0")
+    a = apply_quick(ap.parse_args(argv), selections=50, seeds=1, noise=[0.0])
     seq = read_genes(a.genes or default_genes_path())
     if a.spread:
         seq = spread_scores(seq)

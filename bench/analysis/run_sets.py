@@ -1,11 +1,12 @@
 """Each solution set of a genetic sequence alone (RL-only, one set), as the GA evaluates it.
 
-    python bench/run_sets.py [--genes FILE] [--world E] [--robot epuck] [--seeds 1 2 3]
-        [--max-time 120]
+    python bench/analysis/run_sets.py [--genes FILE] [--world E] [--robot epuck] [--seeds 1 2 3]
+        [--max-time 120] [--quick]
 
 Per set and seed: completed, time, the periods spent per antigen 1-8, selections and
 collisions; at the end the share of periods per antigen over all runs (how often the
-evolution world presents each antigen, hence how much each score can learn).
+evolution world presents each antigen, hence how much each score can learn). ``--quick``: seed
+1, 5 s runs.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 
 from ais.client.controller.genes import GeneticSequence, default_genes_path, read_genes
 from ais.client.trial import TrialSpec, run_embedded_trial
+from common import add_quick, apply_quick
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,7 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robot", default="epuck")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--max-time", type=float, default=120.0)
-    a = ap.parse_args(argv)
+    add_quick(ap, "seed 1, 5 s runs")
+    a = apply_quick(ap.parse_args(argv), seeds=[1], max_time=5.0)
     seq = read_genes(a.genes or default_genes_path())
     total = np.zeros(8)
     done = 0

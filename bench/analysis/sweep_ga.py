@@ -1,13 +1,13 @@
 """One-at-a-time sweep of the GA's open choices: each setting evolves its own genes, then runs trials.
 
-    python bench/sweep_ga.py --out-dir runs/sweep_ga [--seeds 1 2] [--evolve-seed 1]
-        [--reference-seeds 2 3] [--set KEY=V ...] [--workers 2]
+    python bench/analysis/sweep_ga.py --out-dir runs/sweep_ga [--seeds 1 2] [--evolve-seed 1]
+        [--reference-seeds 2 3] [--set KEY=V ...] [--workers 2] [--quick]
 
 The GA's choices that the paper leaves open (``[ga]`` and ``[ga.limits]`` marked "this
 implementation" in paper.toml) act on the Pioneer only through the genes they evolve. So for
 every setting this runs ``aisc evolve --params <setting>.toml --seed S`` (the public command; the
 params file is paper.toml's values with the one key changed), then both controllers on W1-W4 with
-the sweep's trial seeds and those genes, and prints the row of ``bench/sweep_params.py`` plus the
+the sweep's trial seeds and those genes, and prints the row of ``sweep_params.py`` plus the
 evolution's wall time, generations and best costs, and what the genes give the network: in how
 many of the 8 columns the antigenic set (the column's best score) holds an idiotope anywhere
 (without one, eq. (2) stimulates nobody), and how many of the 40 scores sit at 100. Reference
@@ -15,6 +15,8 @@ rows come first: the shipped genes (which ``aisc evolve --seed 1`` reproduces) a
 evolved with other seeds, whose differences are the spread one evolution seed alone gives. Genes
 and trial results already in ``--out-dir`` are reused, so an interrupted sweep resumes where it
 stopped and a finished one reprints its table (delete the directory to measure again).
+``--quick``: the shipped genes' row and ``ga.elite = 0`` evolved 5 x 2 for one generation of
+5 s runs on one worker, W1, seed 1, 10 s trials, one worker.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-from sweep_params import HEADER, _run, row
+from common import SWEEP_HEADER, SweepTrial, add_quick, apply_quick, run_sweep_trial, sweep_row
 
 # Values beside the base for each open choice (the base's value in the comment). The cap on
 # generations gets two: it is what ends every population of the base (docs/fidelity.md).
@@ -65,9 +67,10 @@ def _slug(key: str, v: object) -> str:
     return f"{key}={text}".replace("/", "_")
 
 
-def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) -> tuple[dict, bool]:
-    """``aisc evolve`` for one setting: its JSON summary (kept beside the genes), and whether
-    the genes were already there."""
+def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int,
+            more: tuple[str, ...] = ()) -> tuple[dict, bool]:
+    """``aisc evolve`` for one setting (``more``: further options): its JSON summary (kept
+    beside the genes), and whether the genes were already there."""
     summary_file = genes.with_suffix(".json")
     if genes.exists() and summary_file.exists():
         head = genes.read_text().split("# antigen", 1)[0]
@@ -75,7 +78,8 @@ def _evolve(aisc: Path, params_file: Path, digest: str, genes: Path, seed: int) 
         if f" --seed {seed} " in head and f"params sha256 {digest}" in head:
             return json.loads(summary_file.read_text()), True
         raise SystemExit(f"{genes}: made by another setting or seed; delete it or use another --out-dir")
-    cmd = [str(aisc), "evolve", "--params", str(params_file), "--seed", str(seed), "--out", str(genes), "--json"]
+    cmd = [str(aisc), "evolve", "--params", str(params_file), "--seed", str(seed), "--out", str(genes), "--json",
+           *more]
     if Path(f"{genes}.ckpt.json").exists():  # an interrupted evolution: go on from it
         cmd.append("--resume")
     done = subprocess.run(cmd, capture_output=True, text=True)
@@ -104,12 +108,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="other evolution seeds of the base (the spread of one seed)")
     ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V")
     ap.add_argument("--workers", type=int, default=2)
-    a = ap.parse_args(argv)
+    add_quick(ap, "the shipped genes and ga.elite = 0 (evolved 5 x 2, one generation of 5 s runs) in W1, seed 1,"
+                  " 10 s trials")
+    a = apply_quick(ap.parse_args(argv), worlds=["W1"], seeds=[1], reference_seeds=[], set=["ga.elite=0"], workers=1)
     from ais.client.controller.params import ControllerParams, params_text, parse_override
 
     aisc = Path(sys.executable).parent / "aisc"
     a.out_dir.mkdir(parents=True, exist_ok=True)
     base = ControllerParams.paper()
+    max_time_s = None
+    if a.quick:
+        base = base.with_values({"ga.size": 2, "ga.generations": 1, "ga.time_limit_s": 5.0})
+        max_time_s = 10.0
     # KEY=V as every override is read, and KEY=[lo, hi] for an attribute limit
     sweep = DEFAULT_SWEEP if a.set is None else [
         (k, json.loads(kv.split("=", 1)[1]) if isinstance(v, str) and v.startswith("[") else v)
@@ -124,29 +134,33 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(settings)} rows: the base's genes evolved with seeds 1 (shipped), {a.reference_seeds}, then"
           f" each setting's with seed {a.evolve_seed}; {per} trials each ({', '.join(a.worlds)}, seeds"
           f" {a.seeds}); base paper.toml", flush=True)
-    print(HEADER + " evolution wall | generations per population | best t + c per population |"
+    print(SWEEP_HEADER + " evolution wall | generations per population | best t + c per population |"
           " antigenic set holds an idiotope | scores at 100 |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     with mp.get_context("spawn").Pool(a.workers) as pool:
         for name, params, seed, slug in settings:
+            if a.quick:  # its own files: a quick run never feeds a real one's cache
+                slug = f"quick-{slug}"
             genes = None
             summary = None
             if seed is not None:
                 pf = a.out_dir / f"{slug}.toml"
-                pf.write_text(params_text(params, header=f"bench/sweep_ga.py setting {name}"))
+                pf.write_text(params_text(params, header=f"bench/analysis/sweep_ga.py setting {name}"))
                 genes = a.out_dir / f"{slug}.txt"
                 t0 = time.monotonic()
-                summary, reused = _evolve(aisc, pf, params.digest(), genes, seed)
+                summary, reused = _evolve(aisc, pf, params.digest(), genes, seed,
+                                          ("--workers", "1") if a.quick else ())
                 print(f"  {'reused' if reused else 'evolved'} {genes} ({time.monotonic() - t0:.0f} s)",
                       file=sys.stderr, flush=True)
-            jobs = [(w, c, s, params, genes) for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
+            jobs = [SweepTrial(w, c, s, params, genes, max_time_s)
+                    for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
             cached = a.out_dir / f"{slug}.trials.{'-'.join(a.worlds)}.seeds{'-'.join(map(str, a.seeds))}.json"
             if cached.exists():
                 rows = json.loads(cached.read_text())
             else:
-                rows = pool.map(_run, jobs, chunksize=1)
+                rows = pool.map(run_sweep_trial, jobs, chunksize=1)
                 cached.write_text(json.dumps(rows))
-            print(row(name, rows) + _evolution_cells(summary) + genes_structure(genes), flush=True)
+            print(sweep_row(name, rows) + _evolution_cells(summary) + genes_structure(genes), flush=True)
     return 0
 
 

@@ -1,23 +1,24 @@
 """One-at-a-time sweep of the controller's open choices: their effect on e and on task time.
 
-    python bench/sweep_params.py [--params BASE] [--worlds W1 W2 W3 W4] [--seeds 1 2 3 4]
-        [--set KEY=V1,V2 ...] [--workers 2]
+    python bench/analysis/sweep_params.py [--params BASE] [--worlds W1 W2 W3 W4] [--seeds 1 2 3 4]
+        [--set KEY=V1,V2 ...] [--workers 2] [--quick]
 
 From the base params (default: paper.toml's values), each key is set to each of its values in
 turn, all else kept; for every setting, both controllers run in every world with every seed
 (the same seeds for every setting), and a Markdown row gives the mean idiotypic e, the median
 task time (failures at the limit) and median collisions of each controller and the completed
 share. ``--set`` replaces the default list of choices; a value ``x0.5`` means half the base's.
-The base row comes first.
+The base row comes first. ``--quick``: the base and one setting, W1, seed 1, 10 s trials.
 """
 
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
-import statistics
 import sys
 from pathlib import Path
+
+from common import SWEEP_HEADER, SweepTrial, add_quick, apply_quick, run_sweep_trial, sweep_row
 
 # The choices the paper leaves open (docs/fidelity.md), one or two values each beside the base.
 DEFAULT_SWEEP: dict[str, list[object]] = {
@@ -46,39 +47,6 @@ DEFAULT_SWEEP: dict[str, list[object]] = {
 }
 
 
-def _run(job: tuple) -> dict:
-    """One trial: (world, controller, seed, params, genes or None for the shipped) -> the row's figures."""
-    from ais.client.trial import TrialSpec, run_embedded_trial
-
-    world, controller, seed, params, genes = job
-    for attempt in range(3):
-        try:
-            r = run_embedded_trial(world, "pioneer", TrialSpec(robot="pioneer", controller=controller,  # type: ignore
-                                                               seed=seed, params=params, genes=genes))
-            break
-        except RuntimeError as exc:
-            if "did not start" not in str(exc) or attempt == 2:
-                raise
-    return {"world": world, "controller": controller, "completed": r.completed,
-            "t": r.time_s if r.completed else r.time_limit_s, "e": r.idiotypic_difference_rate,
-            "c": r.collisions}
-
-
-HEADER = ("| setting | mean e (idiotypic) | median t idiotypic [s] | median t RL-only [s] |"
-          " median collisions idiotypic / RL-only | completed |")
-
-
-def row(name: str, rows: list[dict]) -> str:
-    """One Markdown row of the sweep's table from a setting's trials."""
-    idio = [r for r in rows if r["controller"] == "idiotypic"]
-    rl = [r for r in rows if r["controller"] == "rl"]
-    done = sum(r["completed"] for r in rows)
-    return (f"| {name} | {statistics.mean(r['e'] for r in idio):.3f} |"
-            f" {statistics.median(r['t'] for r in idio):.1f} | {statistics.median(r['t'] for r in rl):.1f} |"
-            f" {statistics.median(r['c'] for r in idio):g} / {statistics.median(r['c'] for r in rl):g} |"
-            f" {done}/{len(rows)} |")
-
-
 def _relative(base: object, key: str, v: object) -> object:
     """'x0.5' means half the base's value (for knobs a calibration may have moved)."""
     if not (isinstance(v, str) and v.startswith("x")):
@@ -95,7 +63,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4])
     ap.add_argument("--set", nargs="*", default=None, metavar="KEY=V1,V2")
     ap.add_argument("--workers", type=int, default=2)
-    a = ap.parse_args(argv)
+    add_quick(ap, "the base and behaviour.min_s = 1.0 in W1, seed 1, 10 s trials, one worker")
+    a = apply_quick(ap.parse_args(argv), worlds=["W1"], seeds=[1], set=["behaviour.min_s=1.0"], workers=1)
+    max_time_s = 10.0 if a.quick else None
     from ais.client.controller.params import parse_value, resolve_params
 
     base = resolve_params(a.params)
@@ -106,20 +76,21 @@ def main(argv: list[str] | None = None) -> int:
         for v in values:
             v = _relative(base, key, v)
             settings.append((key, v, base.with_values({key: v})))
-    jobs = [(w, c, s, p, None) for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
+    jobs = [SweepTrial(w, c, s, p, None, max_time_s)
+            for _, _, p in settings for w in a.worlds for c in ("idiotypic", "rl") for s in a.seeds]
     per = len(a.worlds) * 2 * len(a.seeds)
     print(f"{len(settings)} settings x {per} trials ({', '.join(a.worlds)}, seeds {a.seeds}), base"
           f" {'paper.toml' if a.params is None else a.params}", flush=True)
-    print(HEADER)
+    print(SWEEP_HEADER)
     print("|---|---|---|---|---|---|")
     with mp.get_context("spawn").Pool(a.workers) as pool:
         # One queue for all settings (ordered results): no worker idles at a setting's end
         # while the other finishes a 900 s trial.
-        results = pool.imap(_run, jobs, chunksize=1)
+        results = pool.imap(run_sweep_trial, jobs, chunksize=1)
         for k, (key, v, _) in enumerate(settings):
             rows = [next(results) for _ in range(per)]
             name = "base" if key == "base" else f"`{key} = {str(v).lower() if isinstance(v, bool) else v}`"
-            print(row(name, rows), flush=True)
+            print(sweep_row(name, rows), flush=True)
     return 0
 
 

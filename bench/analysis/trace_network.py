@@ -1,11 +1,12 @@
 """Trace the immune network through one trial: every selection's antigen, antigenic and chosen
 set, P, P2, N and c of the presented column (docs/fidelity.md uses it).
 
-    python bench/trace_network.py --world W3 --seed 5 [--controller idiotypic] [--params FILE]
-        [--set network.clip_p=true ...] [--every 60] [--csv trace.csv]
+    python bench/analysis/trace_network.py --world W3 --seed 5 [--controller idiotypic] [--params FILE]
+        [--set network.clip_p=true ...] [--every 60] [--csv trace.csv] [--quick]
 
 Prints, every ``--every`` simulated seconds, the network's state for antigen column 0 (target
-unseen) and the running counts; ``--csv`` writes one row per selection.
+unseen) and the running counts; ``--csv`` writes one row per selection. ``--quick``: the
+first 10 s.
 """
 
 from __future__ import annotations
@@ -19,38 +20,36 @@ import numpy as np
 
 from ais.client.controller.main import MainModule
 from ais.client.controller.params import parse_override, resolve_params
-from ais.client.embedded import EmbeddedServer
-from ais.client.player import PlayerClient
+from ais.client.embedded import open_embedded
 from ais.client.trial import TrialSpec, run_trial
+from common import add_quick, apply_quick
 
 
 class TracingMain(MainModule):
-    """The main module, recording every selection it makes."""
+    """The main module, recording every selection it makes (public attributes only)."""
 
     rows: list[dict]
 
     def __init__(self, *a, **kw) -> None:
         super().__init__(*a, **kw)
         self.rows = []
-        self._now = 0.0
 
     def step(self, perc):
-        self._now = perc.time_s
-        return super().step(perc)
-
-    def _select(self, perc, antigen) -> None:
-        m = antigen.index
-        p_before = self.network.P[:, m].copy()
-        super()._select(perc, antigen)
-        sel = self._running.selection
-        net = self.network
-        self.rows.append({
-            "t": round(perc.time_s, 2), "m": m, "antigenic": sel.antigenic, "chosen": sel.chosen,
-            "P": p_before.round(4).tolist(),
-            "P2": None if sel.p2 is None else np.round(sel.p2, 4).tolist(),
-            "N": net.N[:, m].round(1).tolist(), "c": net.c[:, m].round(3).tolist(),
-            "type": self.genes.sets[sel.chosen][m].T,
-        })
+        before = self.selections
+        out = super().step(perc)
+        if self.selections > before:  # this period selected a behaviour: record the network then
+            # P, N and c as the selection left them: in a step P changes only before it (the ended
+            # behaviour's reward), N and c only in it, so these are the values it used and made.
+            sel = self.running
+            m, net = sel.m, self.network
+            self.rows.append({
+                "t": round(perc.time_s, 2), "m": m, "antigenic": sel.antigenic, "chosen": sel.chosen,
+                "P": net.P[:, m].round(4).tolist(),
+                "P2": None if sel.p2 is None else np.round(sel.p2, 4).tolist(),
+                "N": net.N[:, m].round(1).tolist(), "c": net.c[:, m].round(3).tolist(),
+                "type": self.genes.sets[sel.chosen][m].T,
+            })
+        return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-time", type=float)
     ap.add_argument("--csv", type=Path)
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="params overrides, e.g. network.clip_p=true")
-    a = ap.parse_args(argv)
+    add_quick(ap, "the first 10 s, printed every 5 s")
+    a = apply_quick(ap.parse_args(argv), max_time=10.0, every=5.0)
     made: list[TracingMain] = []
 
     def factory(*args, **kw):
@@ -77,9 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         params = params.with_values(dict(parse_override(x) for x in a.set))
     spec = TrialSpec(robot=a.robot, controller=a.controller, genes=a.genes, params=params,
                      seed=a.seed, max_time_s=a.max_time)
-    with EmbeddedServer(a.world, [a.robot], lockstep=True, seed=a.seed) as server:
-        with PlayerClient(server.endpoint, prefix=server.prefix, timeout_s=30) as client:
-            res = run_trial(client, spec, main_factory=factory)
+    with open_embedded(a.world, [a.robot], seed=a.seed) as emb:  # in process: the same trial as over Zenoh
+        res = run_trial(emb.client, spec, main_factory=factory)
     main_ = made[0]
     rows = main_.rows
     print(f"{a.controller} {a.world} seed {a.seed}: completed={res.completed} t={res.time_s:.1f} s"

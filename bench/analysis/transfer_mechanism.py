@@ -1,8 +1,8 @@
 """Why the transferred Pioneer collides: what ran when collisions came, under named variants.
 
-    python bench/transfer_mechanism.py [--worlds W1 W2 W3 W4] [--seeds 101 102 103]
+    python bench/analysis/transfer_mechanism.py [--worlds W1 W2 W3 W4] [--seeds 101 102 103]
         [--controllers idiotypic rl] [--params calibrated] [--variants today transfer rear-flanks]
-        [--workers 2] [--json]
+        [--workers 2] [--json] [--quick]
 
 Each variant is one robot profile; every (world, seed, controller) runs under each, on the
 in-process transport (lockstep, the world reset with the seed). Per variant it prints the
@@ -15,7 +15,8 @@ Variants: ``today`` the shipped pioneer-sim (zeta 1.575, the paper's Stage value
 the measured pioneer-sim-transfer (aisc calibrate-transfer: zeta 1); ``rear-flanks``
 transfer with sonars 8, 9, 14 and 15 (the rear flanks) moved from right/left into rear, a
 counterfactual of the paper's grouping (section 4); ``wide`` transfer with tau1 0.30 m (the
-paper's real-world value). The seeds are not any document's experiment seeds.
+paper's real-world value). The seeds are not any document's experiment seeds. ``--quick``:
+one 10 s idiotypic trial of ``today`` in W1.
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ import json
 import multiprocessing as mp
 import statistics
 from collections import Counter
+
+from common import add_quick, apply_quick
 
 VARIANTS = ("today", "transfer", "rear-flanks", "wide")
 
@@ -46,43 +49,51 @@ def variant_profile(name: str):
     raise ValueError(f"unknown variant {name!r}: choose from {', '.join(VARIANTS)}")
 
 
-def run_one(job: tuple[str, str, str, int, object]) -> dict:
+def run_one(job: tuple[str, str, str, int, object, float | None]) -> dict:
     """One trial, recording what ran at each collision presentation and each contact."""
     from ais.client.controller.main import MainModule
     from ais.client.controller.params import resolve_params
     from ais.client.embedded import open_embedded
     from ais.client.trial import TrialSpec, run_trial
 
-    variant, world, controller, seed, params_name = job
+    variant, world, controller, seed, params_name, max_time_s = job
     at_presentation: Counter[int] = Counter()  # behaviour type running when a collision antigen came
     type5_for: Counter[str] = Counter()  # antigens that type-5 behaviours were selected for
     at_contact: Counter[int] = Counter()
     v_at_contact: list[float] = []
 
+    def running_type(main: MainModule) -> int | None:
+        """Behaviour type (Table 1) of the gene in control: the chosen set's, for the antigen
+        it was selected for (``Selection.m``)."""
+        sel = main.running
+        return None if sel is None else main.genes.sets[sel.chosen][sel.m].T
+
     class Recording(MainModule):
-        def _select(self, perc, antigen):
-            prev = self._running
-            if antigen.is_collision and prev is not None:
-                at_presentation[self.genes.sets[prev.selection.chosen][prev.antigen.index].T] += 1
-            super()._select(perc, antigen)
-            run = self._running
-            if self.genes.sets[run.selection.chosen][antigen.index].T == 5:
-                type5_for[antigen.name.lower()] += 1
+        def step(self, perc):
+            before, prev = self.selections, running_type(self)
+            out = super().step(perc)
+            if self.selections > before:  # this period selected a behaviour for self.antigen
+                antigen = self.antigen
+                if antigen.is_collision and prev is not None:
+                    at_presentation[prev] += 1
+                if running_type(self) == 5:
+                    type5_for[antigen.name.lower()] += 1
+            return out
 
     last = {"contacts": 0}
 
     def on_step(t, perc, main, ts) -> None:
         if ts is None:
             return
-        if ts.contacts > last["contacts"] and main._running is not None:
-            run = main._running
-            at_contact[main.genes.sets[run.selection.chosen][run.antigen.index].T] += ts.contacts - last["contacts"]
+        if ts.contacts > last["contacts"] and main.running is not None:
+            at_contact[running_type(main)] += ts.contacts - last["contacts"]
             w = main.last_wheels
             v_at_contact.append(0.5 * (w.left + w.right) if w is not None else 0.0)
         last["contacts"] = ts.contacts
 
     params = resolve_params(None if params_name == "paper" else params_name)
-    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, params=params, profile=variant_profile(variant))
+    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, params=params, profile=variant_profile(variant),
+                     max_time_s=max_time_s)
     with open_embedded(world, ["pioneer"], seed=seed) as emb:
         r = run_trial(emb.client, spec, main_factory=Recording, on_step=on_step)
     return {"variant": variant, "world": world, "controller": controller, "seed": seed, "completed": r.completed,
@@ -124,8 +135,12 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=["today", "transfer", "rear-flanks"], choices=VARIANTS)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", action="store_true")
-    a = ap.parse_args()
-    jobs = [(v, w, c, s, a.params) for v in a.variants for w in a.worlds for s in a.seeds for c in a.controllers]
+    add_quick(ap, "one 10 s idiotypic trial of 'today' in W1, seed 101")
+    a = apply_quick(ap.parse_args(), worlds=["W1"], seeds=[101], controllers=["idiotypic"], variants=["today"],
+                    workers=1)
+    max_time_s = 10.0 if a.quick else None
+    jobs = [(v, w, c, s, a.params, max_time_s)
+            for v in a.variants for w in a.worlds for s in a.seeds for c in a.controllers]
     with mp.get_context("spawn").Pool(a.workers) as pool:
         rows = pool.map(run_one, jobs, chunksize=1)
     result = {v: summarise([r for r in rows if r["variant"] == v]) for v in a.variants}

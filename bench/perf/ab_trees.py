@@ -9,15 +9,18 @@ then of B (B first in odd rounds), from the checkout each interpreter imports, a
 they print (a checkout from before bench/perf has them as ``bench/bench_engine.py`` and
 ``bench/bench_lockstep.py``). The machine is shared and its speed drifts, so the ratios are
 taken per round and the medians of those are printed. Use it for a before/after of a change in
-one sitting. ``--quick``: one round of the engine script's own ``--quick`` only.
+one sitting. The scripts' own ``--json`` records (bench/perf only) go into this one's rounds.
+``--quick``: one round of the engine script's own ``--quick`` only.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import statistics
 import subprocess
+import tempfile
 from pathlib import Path
 
 from harness import Record, add_options, apply_quick, interleave
@@ -49,18 +52,25 @@ def _scripts(root: Path, quick: bool) -> list[tuple[Path, list[str]]]:
     return [(engine, ["--sim-s", "60"]), (lockstep, ["--rounds", "1"])]
 
 
-def _run(python: str, root: Path, quick: bool = False) -> dict[str, float]:
-    text = ""
+def _run(python: str, root: Path, quick: bool = False) -> dict:
+    """One side's round: the figures of PATTERNS, and under "records" the scripts' own records."""
+    text, records = "", []
     for script, args in _scripts(root, quick):
-        p = subprocess.run([python, str(script), *args], capture_output=True, text=True, cwd=root)
-        if p.returncode != 0:
-            raise SystemExit(f"{python} {script} failed: {p.stderr[-2000:]}")
-        text += p.stdout
-    got = {}
+        with tempfile.TemporaryDirectory() as tmp:
+            record = Path(tmp) / "record.json"
+            more = ["--json", str(record)] if script.parent.name == "perf" else []  # the harness's option
+            p = subprocess.run([python, str(script), *args, *more], capture_output=True, text=True, cwd=root)
+            if p.returncode != 0:
+                raise SystemExit(f"{python} {script} failed: {p.stderr[-2000:]}")
+            text += p.stdout
+            if record.exists():
+                records.append(json.loads(record.read_text()))
+    got: dict = {}
     for name, pat in PATTERNS.items():
         m = re.search(pat, text, re.S)
         if m:
             got[name] = float(m.group(1))
+    got["records"] = records
     return got
 
 

@@ -16,8 +16,8 @@ every run stored the same results (it must: a trial depends only on its seeds), 
 reproduction's wall time (evolve + the experiment with the last workers value + report) against
 the issue's 5-minute target, and the machine's load before and after with a machine-speed
 reference (a fixed pure-Python loop, 0.75-0.80 ms on this machine when it is quiet).
-``--quick``: a 5 x 2 evolution of one generation of 5 s runs, then one pair of 10 s trials in
-W1 on one worker, and the report.
+``--quick``: the shipped genes (no evolution; bench/perf/evolve.py times that), one pair of
+10 s trials in W1 on one worker, and the report.
 """
 
 from __future__ import annotations
@@ -82,9 +82,11 @@ def main() -> None:
     add_options(ap)
     args = apply_quick(ap.parse_args(), workers=[1], rounds=1, runs=1, worlds=["W1"])
     rec = Record(__file__, args)
-    # --quick: the same commands at tiny sizes
-    evolve_sizes = ["--populations", "5", "--size", "2", "--generations", "1", "--time-limit", "5"] if args.quick else []
-    trial_sizes = ["--max-time", "10"] if args.quick else []
+    trial_sizes = ["--max-time", "10"] if args.quick else []  # --quick: the same commands at tiny sizes
+    if args.quick and args.genes is None:
+        from ais.client.controller.genes import default_genes_path
+
+        args.genes = default_genes_path()
 
     out = args.out or Path(tempfile.mkdtemp(prefix="bench_experiment_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -94,7 +96,7 @@ def main() -> None:
     genes = args.genes
     if genes is None:
         genes = out / "genes.txt"
-        evolve_s, ev = aisc("evolve", "--seed", str(args.seed), "--out", str(genes), "--json", *evolve_sizes)
+        evolve_s, ev = aisc("evolve", "--seed", str(args.seed), "--out", str(genes), "--json")
         print(f"1. aisc evolve --seed {args.seed}: {evolve_s:.1f} s wall, {ev.get('evaluations')} evaluations,"
               f" generations {ev.get('generations')}", flush=True)
     else:

@@ -36,7 +36,7 @@ ping-pong of the same round. Also the server's own time per step and its residen
 (VmRSS), a machine-speed reference per round, and the median step of each 300-step stretch
 of the trials: within one trial these went from 202 to 642 us on this VM, so the fastest
 stretch shows what the loop does while the host leaves it alone. ``--quick``: one round of 50
-steps, 5 s trials, and (t) stopped at 5 s.
+steps, 5 s trials, (t) stopped at 5 s, and no (p).
 """
 
 from __future__ import annotations
@@ -394,7 +394,7 @@ def main() -> None:
     print(f"lockstep benchmark: one Pioneer (16 sonars, 80x60 camera) in {args.world}; {args.rounds} rounds of"
           f" (a) {args.steps} steps, (b) and (p) a {args.trial_s:g} s trial, (c) and (d) {args.steps} round trips;"
           f" {os.cpu_count()} cpus")
-    cpu = max(available_cpus()) if len(available_cpus()) > 1 else None
+    cpu = max(available_cpus()) if len(available_cpus()) > 1 and not args.quick else None
     eng, raw = (Part(kind, args.world, args.steps, None, args.trial_s, args.quick) for kind in ("engine", "raw"))
     loop = Part("loop", args.world, args.steps, None, args.trial_s, args.quick)
     inproc = Part("inproc", args.world, args.steps, None, args.trial_s, args.quick)

@@ -17,7 +17,7 @@ process's VmRSS. At the end it fits a line to the second half of each series and
 whether anything grows without bound: a series counts as growing when its fitted rise over
 the second half exceeds both 5 % of its level and an absolute floor (2 MB of memory, 25 us
 of step time, one thread), so noise and one-off allocations at start-up do not count. It
-exits 1 when something grows. ``--quick``: 4 s, one controller, one observer, churn every
+exits 1 when something grows. ``--quick``: 3 s, one controller, one observer, churn every
 1.5 s, a sample a second (too short for a verdict: it exits 0 whatever it says).
 """
 
@@ -147,7 +147,7 @@ def main() -> int:
     ap.add_argument("--sample-every", type=float, default=10.0, help="(s) between samples")
     ap.add_argument("--churn-every", type=float, default=2.0, help="(s) between connect-read-leave clients; 0: none")
     add_options(ap)
-    a = apply_quick(ap.parse_args(), duration=4.0, robots=1, observers=1, sample_every=1.0, churn_every=1.5)
+    a = apply_quick(ap.parse_args(), duration=3.0, robots=1, observers=1, sample_every=1.0, churn_every=1.5)
     rec = Record(__file__, a)
     if not (a.duration > 0 and a.sample_every > 0 and 1 <= a.robots <= 3 and a.observers >= 0 and a.speed > 0):
         ap.error("--duration and --sample-every > 0, --robots 1..3, --observers >= 0, --speed > 0")
