@@ -91,7 +91,7 @@ _ZENOH_MAX_MESSAGE_BYTES = 1 << 30  # zenoh's default: a file that leaves it the
 # Zenoh's shared-memory transport is on by default (since 1.x: `transport/shared_memory` with
 # `transport_optimization.pool_size` 16 MiB, eclipse-zenoh/zenoh DEFAULT_CONFIG.json5). A peer on
 # the same host that sends large payloads then has this process map its 16 MiB segment, and the
-# mapping outlives the peer's session: measured with plain zenoh routers (bench/bench_flood.py),
+# mapping outlives the peer's session: measured with plain zenoh routers (bench/perf/flood.py),
 # each new session of 10 x 10 MB puts left 16-17 MiB of RssShmem behind, without bound, and
 # 0.25 MiB with shared memory off. Our messages are small and cross tcp, so nothing is lost by
 # turning it off; a config file that names `shared_memory` keeps its own setting.
