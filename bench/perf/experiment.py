@@ -128,9 +128,9 @@ def main() -> None:
 
     first = args.workers[0]
     for w in args.workers[1:]:
-        ratios = [a[1] / b[1] for a, b in zip([x for x in runs if x[0] == first], [x for x in runs if x[0] == w])]
-        sp = rec.ratio(f"speed-up workers {first} -> {w}", [x[1] for x in runs if x[0] == w],
-                       [x[1] for x in runs if x[0] == first])
+        name = f"speed-up workers {first} -> {w}"  # first's wall over w's, per round
+        sp = rec.ratio(name, [x[1] for x in runs if x[0] == w], [x[1] for x in runs if x[0] == first])
+        ratios = rec.ratios[name]["per_round"]
         spread = f" (rounds {', '.join(f'{x:.2f}' for x in ratios)})" if len(ratios) > 1 else ""
         print(f"speed-up workers {first} -> {w}: {sp:.2f} x{spread}"
               + (f"; target >= {SPEEDUP_TARGET} x: {'met' if sp >= SPEEDUP_TARGET else 'NOT met'}"

@@ -1,0 +1,163 @@
+"""Every script in bench/ runs: perf scripts with ``--quick --json FILE``, research scripts with
+``--quick`` (or ``--help``), each as a subprocess of this interpreter, so none can rot.
+
+The scripts start servers, pools and children, so most take five seconds or more even at
+their tiny ``--quick`` sizes (marked slow). The selected ones run two at a time (this
+machine's two cores) from the first test on; each test waits for its own.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+TIMEOUT_S = 240.0
+
+
+def _harness():
+    """bench/perf/harness.py as a module (it is no package)."""
+    spec = importlib.util.spec_from_file_location("bench_harness", BENCH / "perf" / "harness.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+harness = _harness()
+
+
+@dataclass(frozen=True)
+class Script:
+    """One script's smoke run: ``{tmp}`` in an argument is a fresh folder."""
+
+    path: str  # under bench/
+    args: tuple[str, ...] = ("--quick",)
+    slow: bool = True
+    record: bool = False  # writes a harness record to {tmp}/record.json
+    then: tuple[tuple[str, ...], ...] = field(default=())  # more commands after it (script path + args)
+    runs: tuple[str, ...] = ()  # scripts it runs itself, whose records its own rounds hold
+
+
+PY = sys.executable
+SCRIPTS = [
+    Script("perf/evolve.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True),
+    Script("perf/trials.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True),
+    Script("analysis/replay_network.py", slow=False),
+    Script("analysis/protocol_summary.py", ("--help",), slow=False),
+    Script("analysis/transfer_mechanism.py", slow=False),
+    # engine.py runs as ab_trees.py's A and B (each with --quick and a record of its own).
+    Script("perf/ab_trees.py", ("--quick", "--a", PY, "--b", PY, "--json", "{tmp}/record.json"), record=True,
+           runs=("perf/engine.py",)),
+    Script("perf/lockstep.py", ("--quick", "--json", "{tmp}/record.json"), record=True),
+    Script("perf/lockstep_ab.py", ("--quick", "--json", "{tmp}/record.json"), record=True),
+    Script("perf/flood.py", ("--quick", "--json", "{tmp}/record.json"), record=True),
+    Script("perf/soak.py", ("--quick", "--json", "{tmp}/record.json"), record=True),
+    Script("perf/emulated_trial.py", ("--quick", "--json", "{tmp}/record.json"), record=True),
+    # The experiment's database then feeds protocol_summary.py.
+    Script("perf/experiment.py", ("--quick", "--out", "{tmp}/exp", "--json", "{tmp}/record.json"), record=True,
+           then=(("analysis/protocol_summary.py", "{tmp}/exp/results_w1_r1.sqlite"),)),
+    Script("analysis/collisions.py"),
+    Script("analysis/run_sets.py"),
+    Script("analysis/trace_network.py"),
+    Script("analysis/sweep_params.py"),
+    Script("analysis/sweep_ga.py", ("--quick", "--out-dir", "{tmp}/sweep")),
+]
+
+
+def _run(script: Script, tmp: Path) -> list[subprocess.CompletedProcess]:
+    """The script and its follow-ups, from a scratch directory; stops at the first failure."""
+    out = []
+    for path, *args in ((script.path, *script.args), *script.then):
+        cmd = [PY, str(BENCH / path), *(a.replace("{tmp}", str(tmp)) for a in args)]
+        p = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, timeout=TIMEOUT_S)
+        out.append(p)
+        if p.returncode != 0:
+            break
+    return out
+
+
+@pytest.fixture(scope="module")
+def started(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    """Every selected script of this module, started two at a time: {path: (future, tmp)}."""
+    wanted = [item.callspec.params["script"] for item in request.session.items
+              if item.module is request.module and hasattr(item, "callspec") and "script" in item.callspec.params]
+    pool = ThreadPoolExecutor(max_workers=2)
+    runs: dict[str, tuple[Future, Path]] = {}
+    for s in wanted:
+        tmp = tmp_path_factory.mktemp(Path(s.path).stem)
+        runs[s.path] = (pool.submit(_run, s, tmp), tmp)
+    yield runs
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.mark.parametrize("script", [pytest.param(s, id=s.path, marks=[pytest.mark.slow] if s.slow else [])
+                                    for s in SCRIPTS])
+def test_script_runs(script: Script, started) -> None:
+    future, tmp = started[script.path]
+    for p in future.result(timeout=2 * TIMEOUT_S):
+        assert p.returncode == 0, f"{' '.join(p.args)} exited {p.returncode}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}"
+        assert p.stdout.strip(), f"{' '.join(p.args)} printed nothing"
+    if script.record:
+        rec = json.loads((tmp / "record.json").read_text())
+        _check_record(rec, script.path)
+        for side in ("A", "B") if script.runs else ():
+            inner = rec["rounds"][0][side]["records"]
+            assert len(inner) == len(script.runs)
+            for r, path in zip(inner, script.runs):
+                _check_record(r, path)
+
+
+def _check_record(rec: dict, path: str) -> None:
+    """A harness record of a --quick run of ``path``, with figures in it."""
+    assert set(harness.RECORD_KEYS) <= set(rec), rec.keys()
+    assert rec["script"] == Path(path).name and rec["quick"] is True
+    for when in ("start", "end"):
+        assert len(rec[when]["loadavg"]) == 3 and rec[when]["reference_s"] > 0
+    assert rec["rounds"] or rec["results"], "the record holds no figures"
+
+
+def test_every_script_is_run() -> None:
+    """A script added to bench/ is added above too."""
+    on_disk = {str(p.relative_to(BENCH)) for p in BENCH.glob("*/*.py")} - {"perf/harness.py", "analysis/common.py"}
+    assert on_disk == {s.path for s in SCRIPTS} | {p for s in SCRIPTS for p in s.runs}
+
+
+def test_harness_rounds_and_ratios() -> None:
+    """interleave takes turns (reversed in odd rounds with alternate); ratios are per round."""
+    calls: list[str] = []
+    values = {"A": iter([1.0, 2.0, 4.0]), "B": iter([2.0, 3.0, 2.0])}
+    parts = {k: (lambda k=k: calls.append(k) or next(values[k])) for k in ("A", "B")}
+    rows = harness.interleave(parts, 3, alternate=True)
+    assert calls == ["A", "B", "B", "A", "A", "B"]
+    assert [list(r) for r in rows] == [["A", "B"]] * 3
+    per, med = harness.ratios([r["A"] for r in rows], [r["B"] for r in rows])
+    assert per == [2.0, 1.5, 0.5] and med == 1.5
+
+
+def test_record_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--json FILE writes the record; --json alone prints it as the last line."""
+    import argparse
+
+    ap = harness.add_options(argparse.ArgumentParser())
+    ap.add_argument("--rounds", type=int, default=5)
+    args = harness.apply_quick(ap.parse_args(["--quick", "--json", "out.json"]), rounds=1)
+    assert args.rounds == 1 and args.json == "out.json"
+    rec = harness.Record("bench/perf/x.py", args)
+    rec.rounds.append({"a": 1.0})
+    assert rec.ratio("b / a", [1.0, 2.0], [2.0, 2.0]) == 1.5
+    (tmp_path / "sub").mkdir()
+    rec.finish(str(tmp_path / "sub" / "r.json"))
+    got = json.loads((tmp_path / "sub" / "r.json").read_text())
+    assert list(got) == list(harness.RECORD_KEYS) and got["script"] == "x.py" and got["args"]["rounds"] == 1
+    assert got["ratios"]["b / a"] == {"per_round": [2.0, 1.0], "median": 1.5}
+    assert ap.parse_args(["--json"]).json == "-"
+    capsys.readouterr()
+    rec.finish("-")
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["rounds"] == [{"a": 1.0}]
