@@ -1,21 +1,19 @@
 """Engine speed: simulated seconds per wall second (x real time), run by hand.
 
-    python bench/bench_engine.py [--sim-s 600] [--physics-dt 0.025]
+    python bench/perf/engine.py [--sim-s 600] [--physics-dt 0.025] [--quick] [--json [FILE]]
 
-Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 (the world file when
-ais.drivers.sim.world_file is installed, else a synthetic room maze) at a 0.1 s control period,
+Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 at a 0.1 s control period,
 driving a simple sonar wander. Case 2: the e-puck (8 IR, 52 x 39 camera) in the e-puck maze
 E, IR wander. For each: engine.step() + engine.sample() together (the data as aisd packs
 it; the wander reads the validated models outside the timing), and a breakdown over the
 same trajectory (physics = engine.step(), rangers, camera render, blobfinder, odometry
 message). Reported over the whole run and from the median step (robust to other load on the
-machine). Target: >= 2000x real time for step + sample.
+machine). Target: >= 2000x real time for step + sample. ``--quick``: 2 simulated s per case.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import time
 
@@ -28,60 +26,14 @@ from ais.proto.codec import pack
 from ais.proto.common import Interface
 from ais.proto.position2d import Position2dCmd, Position2dData
 from ais.drivers.sim.engine import DEFAULT_PHYSICS_DT_S, Engine, RobotSlot
-from ais.drivers.sim.layout import SEG_MARKER, SEG_WALL, Layout
+from ais.drivers.sim.layout import Layout
+from ais.drivers.sim.layout_builder import build_layout
+from ais.drivers.sim.world_schema import load_world
+from harness import Record, add_options, apply_quick
 
 
-def synthetic_maze(rooms_x: int = 4, rooms_y: int = 3, room_m: float = 3.0) -> Layout:
-    """Rooms in a grid with doors, a pillar per room and markers: about 150 segments."""
-    segs, kinds, rgb = [], [], []
-
-    def wall(x1, y1, x2, y2, k=SEG_WALL, c=(150, 150, 150)):
-        segs.append((x1, y1, x2, y2))
-        kinds.append(k)
-        rgb.append(c)
-
-    w, h = rooms_x * room_m, rooms_y * room_m
-    for x1, y1, x2, y2 in ((0, 0, w, 0), (w, 0, w, h), (w, h, 0, h), (0, h, 0, 0)):
-        wall(x1, y1, x2, y2)
-    door = 1.0
-    for i in range(1, rooms_x):  # vertical walls with a door in each room row
-        x = i * room_m
-        for j in range(rooms_y):
-            y0, y1 = j * room_m, (j + 1) * room_m
-            wall(x, y0, x, y0 + 1.0)
-            wall(x, y0 + 1.0 + door, x, y1)
-            wall(x - 0.01, y0 + 1.0 + door + 0.05, x - 0.01, y0 + 1.0 + door + 0.35, SEG_MARKER, (0, 0, 255))
-    for j in range(1, rooms_y):
-        y = j * room_m
-        for i in range(rooms_x):
-            x0, x1 = i * room_m, (i + 1) * room_m
-            wall(x0, y, x0 + 1.0, y)
-            wall(x0 + 1.0 + door, y, x1, y)
-    for i in range(rooms_x):
-        for j in range(rooms_y):
-            cx, cy = (i + 0.7) * room_m, (j + 0.6) * room_m
-            pts = [(cx + 0.3 * math.cos(a), cy + 0.3 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 9)[:-1]]
-            for k in range(8):
-                wall(*pts[k], *pts[(k + 1) % 8], c=(200, 120, 40))
-            wall(i * room_m + 0.3, j * room_m + 0.01, i * room_m + 0.8, j * room_m + 0.01, SEG_MARKER, (255, 0, 0))
-    n = len(segs)
-    z = np.tile([0.0, 0.8], (n, 1))
-    z[np.array(kinds) == SEG_MARKER] = (0.1, 0.6)
-    return Layout(
-        name="synthetic-maze", size_m=(w, h), segments=np.array(segs, float), kinds=np.array(kinds, np.int8),
-        rgb=np.array(rgb, np.uint8), z_m=z, starts=[(1.0, 1.0, 0.5)], task_kind="reach_zone",
-        task_description="wander", time_limit_s=900.0, target_rgb=0x0000FF, zone=(w - 1, h - 1, w, h),
-    )
-
-
-def load_layout(name: str, fallback) -> tuple[Layout, str]:
-    """The world file's layout if the world-file module is there, else the fallback."""
-    try:
-        from ais.drivers.sim.world_build import build_layout
-        from ais.drivers.sim.world_file import load_world
-    except ImportError:
-        lay = fallback()
-        return lay, f"synthetic ({len(lay.segments)} segments; ais.drivers.sim.world_file not installed)"
+def load_layout(name: str) -> tuple[Layout, str]:
+    """The built-in world ``name``'s layout with seed 1."""
     lay = build_layout(load_world(name), 1)
     return lay, f"worlds/{name}.toml ({len(lay.segments)} segments)"
 
@@ -193,14 +145,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sim-s", type=float, default=600.0, help="simulated seconds per case")
     ap.add_argument("--physics-dt", type=float, default=DEFAULT_PHYSICS_DT_S, help="physics step [s]")
-    args = ap.parse_args()
+    add_options(ap)
+    args = apply_quick(ap.parse_args(), sim_s=2.0)
+    rec = Record(__file__, args)
     print(f"period 0.1 s, physics step {args.physics_dt} s, {args.sim_s:.0f} simulated s per case, "
           f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (the median resists other load)")
-    lay, src = load_layout("W2", synthetic_maze)
-    report(f"Pioneer, 16 sonars + camera/blobfinder, {src}", run("pioneer", lay, args.sim_s, args.physics_dt),
-           args.sim_s)
-    lay, src = load_layout("E", lambda: synthetic_maze(3, 2, 0.5))
-    report(f"e-puck, 8 IR + camera/blobfinder, {src}", run("epuck", lay, args.sim_s, args.physics_dt), args.sim_s)
+    lay, src = load_layout("W2")
+    pioneer = run("pioneer", lay, args.sim_s, args.physics_dt)
+    report(f"Pioneer, 16 sonars + camera/blobfinder, {src}", pioneer, args.sim_s)
+    rec.results["pioneer"] = {"layout": src, "x_real_time": args.sim_s / pioneer["step+sample"], "seconds": pioneer}
+    lay, src = load_layout("E")
+    epuck = run("epuck", lay, args.sim_s, args.physics_dt)
+    report(f"e-puck, 8 IR + camera/blobfinder, {src}", epuck, args.sim_s)
+    rec.results["epuck"] = {"layout": src, "x_real_time": args.sim_s / epuck["step+sample"], "seconds": epuck}
+    rec.finish(args.json)
 
 
 if __name__ == "__main__":
