@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     add_quick(ap, "the shipped genes and ga.elite = 0 (evolved 5 x 2, one generation of 5 s runs) in W1, seed 1,"
                   " 10 s trials")
     a = apply_quick(ap.parse_args(argv), worlds=["W1"], seeds=[1], reference_seeds=[], set=["ga.elite=0"], workers=1)
-    from ais.client.controller.params import ControllerParams, params_text, parse_override
+    from ais.client.controller.params import ControllerParams, parse_override
+    from ais.client.controller.params_toml import params_text
 
     aisc = Path(sys.executable).parent / "aisc"
     a.out_dir.mkdir(parents=True, exist_ok=True)
