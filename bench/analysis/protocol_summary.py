@@ -1,11 +1,13 @@
 """Tables 3 and 4 of several protocol runs side by side, one row per world and run.
 
-    python bench/analysis/protocol_summary.py DB [DB ...] [--compact]
+    python bench/analysis/protocol_summary.py DB [DB ...] [--compact [--contacts]]
 
 Each DB is an ``aisc experiment`` database (one experiment each). Per world and run it prints
 the idiotypic and RL-only median collision presentations and physical contacts, the fail
 rates, and Table 4's p and A for time and for collisions (A > 0.5: the idiotypic robots did
-better), with the paper's values in the last rows. Figures come from ais.client.experiment.tables,
+better), with the paper's values in the last rows. ``--contacts`` (with ``--compact``) gives
+physical contacts in place of the collision presentations: the paper's measure in its real
+world, W4 (its p and A are then for contacts, against the paper's for its real collisions). Figures come from ais.client.experiment.tables,
 the same functions ``aisc report`` uses.
 """
 
@@ -42,22 +44,25 @@ def _figures(db: Path) -> dict[str, dict]:
         i, rl = t3[(w, "idiotypic")], t3[(w, "rl")]
         out[w] = {"ci": _n(i["collisions_median"]), "cr": _n(rl["collisions_median"]),
                   "fi": _f(i["fail_percent"], 0), "fr": _f(rl["fail_percent"], 0),
-                  "pt": _p(r["p_time"]), "at": _f(r["a_time"], 2), "ac": _f(r["a_collisions"], 2)}
+                  "pt": _p(r["p_time"]), "at": _f(r["a_time"], 2), "ac": _f(r["a_collisions"], 2),
+                  "ki": _n(i["contacts_median"]), "kr": _n(rl["contacts_median"]), "ak": _f(r["a_contacts"], 2)}
     return out
 
 
-def compact(dbs: list[Path]) -> None:
+def compact(dbs: list[Path], *, contacts: bool = False) -> None:
     """Runs grouped by name without the seed; each cell lists the seeds' values."""
     groups: dict[str, list[Path]] = {}
     for db in dbs:
         groups.setdefault(db.stem.rsplit("_", 1)[0], []).append(db)
     figs = {g: [_figures(db) for db in v] for g, v in groups.items()}
-    print("| World | runs | coll. med idio | coll. med RL | F % idio | F % RL | p time | A time | A coll. |")
+    what = "contacts" if contacts else "coll."
+    print(f"| World | runs | {what} med idio | {what} med RL | F % idio | F % RL | p time | A time | A {what} |")
     print("|---|---|---|---|---|---|---|---|---|")
+    keys = ("ki", "kr", "fi", "fr", "pt", "at", "ak") if contacts else ("ci", "cr", "fi", "fr", "pt", "at", "ac")
     worlds = sorted({w for fs in figs.values() for f in fs for w in f})
     for w in worlds:
         for g, fs in figs.items():
-            cells = [" / ".join(f[w][k] for f in fs) for k in ("ci", "cr", "fi", "fr", "pt", "at", "ac")]
+            cells = [" / ".join(f[w][k] for f in fs) for k in keys]
             print(f"| {w} | {g} | " + " | ".join(cells) + " |")
         pi, pr, p4 = paper.TABLE3.get((w, "idiotypic")), paper.TABLE3.get((w, "rl")), paper.TABLE4.get(w)
         if pi and pr and p4:
@@ -71,9 +76,13 @@ def main() -> None:
     ap.add_argument("dbs", nargs="+", type=Path)
     ap.add_argument("--compact", action="store_true",
                     help="one row per world and group of runs (DB names without their last '_<seed>'), seeds joined by '/'")
+    ap.add_argument("--contacts", action="store_true",
+                    help="with --compact: physical contacts in place of collision presentations")
     a = ap.parse_args()
+    if a.contacts and not a.compact:
+        ap.error("--contacts needs --compact")
     if a.compact:
-        compact(a.dbs)
+        compact(a.dbs, contacts=a.contacts)
         return
     print("| World | run | coll. med idio / RL | contacts med idio / RL | F % idio / RL | p time | A time"
           " | p coll. | A coll. | mean e |")

@@ -81,7 +81,8 @@ def table3(trials: Sequence[TrialRecord]) -> list[Row]:
 
 
 def table4(trials: Sequence[TrialRecord]) -> list[Row]:
-    """Per world with both controllers: Mann-Whitney p and A (> 0.5: idiotypic better); and the paper's."""
+    """Per world with both controllers: Mann-Whitney p and A (> 0.5: idiotypic better) of time,
+    collisions and physical contacts; and the paper's."""
     g = group(trials)
     rows = []
     for world in dict.fromkeys(w for w, _ in g):
@@ -90,12 +91,16 @@ def table4(trials: Sequence[TrialRecord]) -> list[Row]:
             continue
         a_t = a_idiotypic_better(_times(idio), _times(rl))
         a_c = a_idiotypic_better(_colls(idio), _colls(rl))
+        k_i, k_r = _contacts(idio), _contacts(rl)  # empty where a server counts no contacts
+        a_k = a_idiotypic_better(k_i, k_r) if k_i and k_r else None
         p = paper.TABLE4.get(world)
         rows.append({
             "world": world, "n_idiotypic": len(idio), "n_rl": len(rl),
             "p_time": mann_whitney_p(_times(idio), _times(rl)),
             "p_collisions": mann_whitney_p(_colls(idio), _colls(rl)),
             "a_time": a_t, "a_collisions": a_c,
+            # physical contacts: the paper's real-world collision measure (W4), beside the antigens
+            "p_contacts": mann_whitney_p(k_i, k_r) if k_i and k_r else None, "a_contacts": a_k,
             "effect_time": effect_size(a_t), "effect_collisions": effect_size(a_c),
             "paper_p_time": p.p_time if p else None, "paper_p_collisions": p.p_collisions if p else None,
             "paper_a_time": p.a_time if p else None, "paper_a_collisions": p.a_collisions if p else None,

@@ -135,6 +135,11 @@ def test_table4_by_hand(hand_trials: list[TrialRecord]) -> None:
     assert r["a_collisions"] == pytest.approx(7 / 9)
     assert r["p_time"] == pytest.approx(0.1)  # exact, as by hand above
     assert 0 < r["p_collisions"] <= 1
+    # contacts (2c + 1): RL 3, 7, 5 against idiotypic 1, 3, 5: greater 6 times, equal twice
+    assert r["a_contacts"] == pytest.approx(7 / 9) and 0 < r["p_contacts"] <= 1
+    # a server that counts no contacts (-1): no A or p for them, and the rest of the row stands
+    blind = table4([_rec("W1", c, k, 100 + k, 1, contacts=-1) for c in ("idiotypic", "rl") for k in range(3)])
+    assert blind[0]["a_contacts"] is None and blind[0]["p_contacts"] is None and blind[0]["a_time"] == 0.5
     assert (r["effect_time"], r["effect_collisions"]) == ("large", "large")
     assert (r["paper_p_time"], r["paper_a_time"], r["paper_a_collisions"]) == (0.016, 0.68, 0.63)
     md = table4_md(rows)
