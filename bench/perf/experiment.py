@@ -33,7 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness import Record, add_options, apply_quick, machine_line
+from harness import Record, add_options, apply_quick, machine_line, pair_scaling
 from harness import machine as machine_now
 
 TARGET_S = 300.0
@@ -135,6 +135,13 @@ def main() -> None:
         print(f"speed-up workers {first} -> {w}: {sp:.2f} x{spread}"
               + (f"; target >= {SPEEDUP_TARGET} x: {'met' if sp >= SPEEDUP_TARGET else 'NOT met'}"
                  if (first, w) == (1, 2) else ""))
+    extra: dict[str, float] = {}
+    if 2 in args.workers:
+        # The ceiling the machine itself sets: two CPU-bound processes at once against one.
+        pair = pair_scaling(1.0 if args.quick else 3.0)
+        extra["machine_pair_scaling"] = pair
+        print(f"machine: two reference loops at once do {pair:.2f} x what one does alone (the ceiling"
+              " of a 1 -> 2 worker speed-up here, now)")
     ref = results(runs[0][3])
     same = all(results(db) == ref for *_, db in runs[1:])
     print(f"same results in every run: {'yes' if same else 'NO'} ({len(ref)} trials)")
@@ -144,7 +151,7 @@ def main() -> None:
           f" (target {TARGET_S:.0f} s: {'met' if full < TARGET_S else 'NOT met'})")
     print(f"after: {machine()}")
     rec.results = {"evolve_s": evolve_s, "report_s": report_s, "full_reproduction_s": full, "target_s": TARGET_S,
-                   "same_results": same, "trials": len(ref)}
+                   "same_results": same, "trials": len(ref), **extra}
     print((report_dir / "table3.md").read_text())
     print((report_dir / "table4.md").read_text())
     print((report_dir / "difference_rate.md").read_text())

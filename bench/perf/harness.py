@@ -51,6 +51,35 @@ def cpu_reference(n: int = 30) -> float:
     return statistics.median(per)
 
 
+def _loop_seconds(seconds: float) -> int:
+    """Rounds of the reference loop done in ``seconds`` of wall time (a worker process's job)."""
+    end, k = time.perf_counter() + seconds, 0
+    while time.perf_counter() < end:
+        acc = 0
+        for i in range(20000):
+            acc += i * i
+        k += 1
+    return k
+
+
+def pair_scaling(seconds: float = 3.0) -> float:
+    """How much more two CPU-bound processes do at once than one alone: this machine's own
+    ceiling for a 1 -> 2 worker speed-up.
+
+    Runs the reference loop for ``seconds`` in one process, then in two at once (spawned,
+    like the worker pools), and returns the pair's rounds over the one's. On this project's VM
+    it moved between about 1.2 and 2.0 within an hour (23 December: one busy vCPU ran the
+    loop in 40-44 ms a million steps, two busy ones in about 70 ms each).
+    """
+    import multiprocessing as mp
+
+    with mp.get_context("spawn").Pool(2) as pool:
+        pool.map(_loop_seconds, [0.05, 0.05])  # both workers started before timing
+        one = pool.apply(_loop_seconds, (seconds,))
+        two = sum(pool.map(_loop_seconds, [seconds, seconds]))
+    return two / one if one else float("nan")
+
+
 def machine() -> dict[str, Any]:
     """The machine now: CPUs, load average (1, 5, 15 min) and the reference loop [s]."""
     return {"cpus": os.cpu_count(), "loadavg": list(os.getloadavg()), "reference_s": cpu_reference()}

@@ -161,3 +161,13 @@ def test_record_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     capsys.readouterr()
     rec.finish("-")
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["rounds"] == [{"a": 1.0}]
+
+
+def test_pair_scaling_runs_two_spawned_loops() -> None:
+    """The machine's 1 -> 2 ceiling that experiment.py prints: a ratio of two loops' work to one's."""
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import harness, math; x = harness.pair_scaling(0.3);"
+            " print(x)")
+    p = subprocess.run([sys.executable, "-c", code, str(BENCH / "perf")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    x = float(p.stdout.strip().splitlines()[-1])
+    assert 0.3 < x < 3.0  # a ratio of rounds done, not a timing: two loops cannot do 3x one's work
