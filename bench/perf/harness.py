@@ -44,20 +44,24 @@ def cpu_reference(n: int = 30) -> float:
     per = []
     for _ in range(n):
         t0 = time.perf_counter()
-        acc = 0
-        for i in range(20000):
-            acc += i * i
+        _reference_round()
         per.append(time.perf_counter() - t0)
     return statistics.median(per)
+
+
+def _reference_round() -> int:
+    """One round of the reference loop (a call costs well under 0.1 % of it)."""
+    acc = 0
+    for i in range(20000):
+        acc += i * i
+    return acc
 
 
 def _loop_seconds(seconds: float) -> int:
     """Rounds of the reference loop done in ``seconds`` of wall time (a worker process's job)."""
     end, k = time.perf_counter() + seconds, 0
     while time.perf_counter() < end:
-        acc = 0
-        for i in range(20000):
-            acc += i * i
+        _reference_round()
         k += 1
     return k
 

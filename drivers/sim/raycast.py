@@ -35,8 +35,8 @@ INV_SQRT2 = 1.0 / math.sqrt(2.0)
 FAR = 1e30  # "no hit" (finite, so the vectorised loops need no inf handling)
 
 # Sensor parameter table columns (one row per sensor) for cast_rangers.
-P_MODEL, P_MIN, P_MAX, P_CONST, P_PROP, P_TAB0, P_TABN, P_UNI = range(8)
 N_PARAMS = 8
+P_MODEL, P_MIN, P_MAX, P_CONST, P_PROP, P_TAB0, P_TABN, P_UNI = range(N_PARAMS)
 MODEL_SONAR = 0.0
 MODEL_IR = 1.0
 
