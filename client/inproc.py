@@ -5,9 +5,11 @@ lockstep step's time on the link, not on the robot: two processes, a Zenoh round
 two serialisations per step. Here the client owns a :class:`~ais.server.core.DeviceServer`
 (the same policy aisd runs behind Zenoh) and a step is a function call. Commands still go in
 as wire payloads and are validated by the core exactly as aisd validates them (they come from
-the user's code); the data comes back as the drivers' own bodies, validated into messages
-without a msgpack round trip (it never left the process). Results are those of the Zenoh
-path, field for field (tests/net/test_inproc_transport.py).
+the user's code); the data comes back as the drivers' own bodies, which the proxies read
+as they are (they never left the process: no msgpack round trip, no validation), and which
+become validated messages when a user asks for one (``proxy.data``, ``client.latest``).
+Results are those of the Zenoh path, field for field (tests/net/test_inproc_transport.py,
+tests/net/test_inproc_samples.py).
 
 This module is the one place in client/ that imports the server package (tests/test_layering.py).
 Only lockstep is offered: in process nothing else could pace a real-time world.
@@ -19,13 +21,13 @@ from collections import deque
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel
 
 from ais.client.errors import ClientError, RequestFailed, ServerLost, ServerTimeout
-from ais.client.transport import FrameData, OnBad
+from ais.client.transport import BodySample, FrameData, OnBad
 from ais.proto import DecodeError, DeviceAddr
 from ais.proto.codec import from_body, message_name
-from ais.proto.sim import Clock
+from ais.proto.sim import Clock, TaskState
 from ais.server.core import DeviceServer, StepOut
 from ais.server.hosting import open_host
 from ais.server.watchdog import DEFAULT_TIMEOUT_S
@@ -34,6 +36,40 @@ if TYPE_CHECKING:
     from ais.client.player import PlayerClient
 
 M = TypeVar("M", bound=BaseModel)
+
+
+class StepClock:
+    """A step's Clock as an in-process client reads it: the fields of the core's step, with
+    the per-robot task states validated into messages on first use.
+
+    It has the attributes of :class:`~ais.proto.sim.Clock`; a Clock built from the same step
+    equals :meth:`message` (tests/net/test_inproc_transport.py).
+    """
+
+    __slots__ = ("time_s", "seq", "step_id", "control", "refused", "faults", "_tasks", "_task_bodies")
+
+    def __init__(self, out: StepOut) -> None:
+        self.time_s = float(out.time_s)
+        self.seq = out.seq
+        self.step_id = out.step_id
+        self.control = dict(out.control)  # a copy: the control table changes later
+        self.refused = out.refused
+        self.faults = out.faults
+        self._task_bodies = out.tasks
+        self._tasks: dict[str, TaskState] | None = None
+
+    @property
+    def tasks(self) -> dict[str, TaskState]:
+        """Per robot name, its task state (validated on first use)."""
+        tasks = self._tasks
+        if tasks is None:
+            tasks = self._tasks = {name: from_body(TaskState, body) for name, body in self._task_bodies.items()}
+        return tasks
+
+    def message(self) -> Clock:
+        """This step's Clock message."""
+        return Clock(time_s=self.time_s, seq=self.seq, step_id=self.step_id, tasks=self.tasks,
+                     control=self.control, refused=self.refused, faults=dict(self.faults))
 
 
 class InProcessFault(ClientError, RuntimeError):
@@ -73,7 +109,7 @@ class InProcessTransport:
 
     def _frame(self, out: StepOut) -> FrameData:
         paths = self._paths
-        return FrameData(from_body(Clock, out.clock_body()),
+        return FrameData(StepClock(out),  # type: ignore[arg-type]  # what a client reads of a Clock
                          {paths[addr]: body for addr, body in out.bodies.items()})
 
     def _call(self, what: str, fn: Any, *args: Any) -> Any:
@@ -106,18 +142,14 @@ class InProcessTransport:
         """Forget the frames not yet taken."""
         self._published.clear()
 
-    def decode_data(self, data: tuple[type[BaseModel], dict], msg_type: type[M], where: str) -> M:
-        """A driver's body as ``msg_type``, validated as a payload would be."""
+    def decode_data(self, data: tuple[type[BaseModel], dict], msg_type: type[M], where: str) -> BodySample:
+        """A driver's body of ``msg_type``, kept as it is (it never left the process): the
+        proxies read its fields, and its message is validated when somebody asks for it."""
         cls, body = data
         if cls is not msg_type:
             raise DecodeError(where, f"expected message type '{message_name(msg_type)}', got '{message_name(cls)}'",
                               kind="message type")
-        try:
-            return from_body(msg_type, body)  # type: ignore[return-value]
-        except ValidationError as exc:
-            first = exc.errors()[0]
-            loc = ".".join(str(p) for p in first["loc"]) or "(body)"
-            raise DecodeError(where, f"field '{loc}': {first['msg']}", kind=f"field '{loc}'") from None
+        return BodySample(cls, body, where)
 
     # ---- commands and requests ----------------------------------------------------------
 

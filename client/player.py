@@ -27,7 +27,7 @@ import secrets
 import socket
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -43,7 +43,7 @@ from ais.client.errors import (
     ServerTimeout,
     UnknownDevice,
 )
-from ais.client.transport import FrameData, Transport
+from ais.client.transport import BodySample, FrameData, Kept, Transport
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
 from ais.proto.control import SECRET_BYTES, ControlReq, ControlState, client_id_of
@@ -123,7 +123,7 @@ class PlayerClient:
         self.timeout_s = float(timeout_s)
         # device path -> (data key, type, where a bad payload is said to be)
         self._wanted: dict[str, tuple[str, type[BaseModel], str]] = {}
-        self._view: dict[str, BaseModel] = {}  # data key -> what proxies read, set by read()/reset()
+        self._view: dict[str, Kept] = {}  # data key -> what proxies read, set by read()/reset()
         self._clock: Clock | None = None  # the clock of that frame
         self.decode_errors = 0  # payloads from the server that failed to decode
         self.bad_frames: dict[str, int] = {}  # frames (or data in them) that failed, per kind
@@ -244,7 +244,22 @@ class PlayerClient:
 
     def latest(self, key: str) -> BaseModel | None:
         """The data message on ``key`` in the frame of the last read() (None before any)."""
+        kept = self._view.get(key)
+        return kept.message() if kept.__class__ is BodySample else kept  # type: ignore[union-attr,return-value]
+
+    def kept(self, key: str) -> Kept | None:
+        """What this client keeps of ``key``'s data in the last read()'s frame: a new object
+        per sample (proxies cache what they derive from it by its identity)."""
         return self._view.get(key)
+
+    def fields(self, key: str) -> Mapping[str, Any] | None:
+        """The fields of ``key``'s data in the last read()'s frame (None before any), for the
+        proxies' getters: the validated message's values, or in process the driver's dumped
+        body (numbers as the driver made them, nested messages as dicts)."""
+        kept = self._view.get(key)
+        if kept is None:
+            return None
+        return kept.fields if kept.__class__ is BodySample else kept.__dict__  # type: ignore[union-attr]
 
     # ---- the loop verbs ---------------------------------------------------------------
 

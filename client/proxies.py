@@ -123,44 +123,44 @@ class Position2dProxy(_Proxy[Position2dData]):
     @property
     def x(self) -> float:
         """[m] odometric x."""
-        d = self.data
-        return d.px if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["px"]) if f is not None else 0.0
 
     @property
     def y(self) -> float:
         """[m] odometric y."""
-        d = self.data
-        return d.py if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["py"]) if f is not None else 0.0
 
     @property
     def yaw(self) -> float:
         """[rad] odometric yaw."""
-        d = self.data
-        return d.pa if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["pa"]) if f is not None else 0.0
 
     @property
     def xspeed(self) -> float:
         """[m/s] forward speed."""
-        d = self.data
-        return d.vx if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["vx"]) if f is not None else 0.0
 
     @property
     def yspeed(self) -> float:
         """[m/s] sideways speed."""
-        d = self.data
-        return d.vy if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["vy"]) if f is not None else 0.0
 
     @property
     def yawspeed(self) -> float:
         """[rad/s] yaw rate."""
-        d = self.data
-        return d.va if d is not None else 0.0
+        f = self.client.fields(self._key)
+        return float(f["va"]) if f is not None else 0.0
 
     @property
     def stall(self) -> bool:
         """True when the motors push but the base is blocked."""
-        d = self.data
-        return d.stall if d is not None else False
+        f = self.client.fields(self._key)
+        return bool(f["stall"]) if f is not None else False
 
 
 class _RangerProxy(_Proxy[D]):
@@ -168,7 +168,7 @@ class _RangerProxy(_Proxy[D]):
 
     def __init__(self, client: PlayerClient, robot: str, index: int = 0) -> None:
         super().__init__(client, robot, index)
-        self._msg: BaseModel | None = None
+        self._kept: object = None  # the client's sample the arrays were made from
         self._ranges = _EMPTY
         self.geom = self.request_geom()
 
@@ -182,16 +182,16 @@ class _RangerProxy(_Proxy[D]):
         """[m, m, rad] each transducer's pose in the robot frame, in index order."""
         return list(self.geom.poses)
 
-    def _refresh(self) -> BaseModel | None:
-        d = self.data
-        if d is not self._msg:
-            self._msg = d
-            self._ranges = _frozen(d.ranges) if d is not None else _EMPTY  # type: ignore[attr-defined]
-            self._on_new(d)
-        return d
+    def _refresh(self) -> None:
+        kept = self.client.kept(self._key)
+        if kept is not self._kept:
+            self._kept = kept
+            f = self.client.fields(self._key)
+            self._ranges = _frozen(f["ranges"]) if f is not None else _EMPTY
+            self._on_new(f)
 
-    def _on_new(self, d: BaseModel | None) -> None:
-        """Hook for subclasses that convert more fields."""
+    def _on_new(self, f: Any) -> None:
+        """Hook for subclasses that convert more fields (``f``: the sample's fields, or None)."""
 
     @property
     def ranges(self) -> np.ndarray:
@@ -203,7 +203,7 @@ class _RangerProxy(_Proxy[D]):
     def count(self) -> int:
         """Number of readings in the cached sample (the geometry's count before any)."""
         self._refresh()
-        return len(self._ranges) if self._msg is not None else len(self.geom.poses)
+        return len(self._ranges) if self._kept is not None else len(self.geom.poses)
 
     def __len__(self) -> int:
         return self.count
@@ -229,8 +229,8 @@ class IrProxy(_RangerProxy[IrData]):
         self._raw = _EMPTY
         super().__init__(client, robot, index)
 
-    def _on_new(self, d: BaseModel | None) -> None:
-        self._raw = _frozen(d.raw) if d is not None else _EMPTY  # type: ignore[attr-defined]
+    def _on_new(self, f: Any) -> None:
+        self._raw = _frozen(f["raw"]) if f is not None else _EMPTY
 
     @property
     def raw(self) -> np.ndarray:
@@ -242,19 +242,20 @@ class IrProxy(_RangerProxy[IrData]):
 class _ImageSize:
     """``width`` and ``height`` of the image a device's data describes."""
 
-    data: Any
+    client: PlayerClient
+    _key: str
 
     @property
     def width(self) -> int:
         """[px] image width (0 before the first image)."""
-        d = self.data
-        return d.width if d is not None else 0
+        f = self.client.fields(self._key)
+        return int(f["width"]) if f is not None else 0
 
     @property
     def height(self) -> int:
         """[px] image height (0 before the first image)."""
-        d = self.data
-        return d.height if d is not None else 0
+        f = self.client.fields(self._key)
+        return int(f["height"]) if f is not None else 0
 
 
 class BlobfinderProxy(_ImageSize, _Proxy[BlobfinderData]):
@@ -266,14 +267,16 @@ class BlobfinderProxy(_ImageSize, _Proxy[BlobfinderData]):
     @property
     def blobs(self) -> list[Blob]:
         """The blobs of the cached sample, largest first."""
-        d = self.data
-        return list(d.blobs) if d is not None else []
+        f = self.client.fields(self._key)
+        if f is None or not f["blobs"]:
+            return []  # most steps see none: no message to make
+        return list(self.data.blobs)  # type: ignore[union-attr]
 
     @property
     def count(self) -> int:
         """Number of blobs."""
-        d = self.data
-        return len(d.blobs) if d is not None else 0
+        f = self.client.fields(self._key)
+        return len(f["blobs"]) if f is not None else 0
 
     def __len__(self) -> int:
         return self.count

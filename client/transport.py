@@ -12,7 +12,9 @@ real time, requests, commands, the device list. Two transports exist:
 
 A frame is a :class:`FrameData`: the step's Clock and each device's data in the transport's
 own form (payload bytes over Zenoh, dumped bodies in process), which only the transport's
-:meth:`Transport.decode_data` turns into messages.
+:meth:`Transport.decode_data` turns into what the client keeps: the validated message over
+Zenoh, a :class:`BodySample` in process (the driver's body, made a message only when asked:
+a batch step would otherwise spend a tenth of its time building models nobody reads whole).
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar
 
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
 from ais.proto import DecodeError, DeviceAddr, KeyLayout
+from ais.proto.codec import Body, from_body
 from ais.proto.sim import Clock
 
 M = TypeVar("M", bound=BaseModel)
@@ -38,6 +41,41 @@ class FrameData:
 
     clock: Clock
     data: Mapping[str, Any]  # device path -> the transport's form of its data
+
+
+class BodySample:
+    """A device's data as its driver's dumped body (in process): the fields as they are, and
+    the message, validated, made on first use and kept.
+
+    ``fields`` is what a message's ``__dict__`` holds, in dumped form: a nested message is
+    its dict, an enum its value, a number as the driver made it; the proxies read their
+    scalars and arrays from it and ask for the message for anything else.
+    """
+
+    __slots__ = ("cls", "fields", "where", "_msg")
+
+    def __init__(self, cls: type[BaseModel], body: Body, where: str) -> None:
+        self.cls = cls
+        self.fields = body
+        self.where = where  # names the data in a DecodeError
+        self._msg: BaseModel | None = None
+
+    def message(self) -> BaseModel:
+        """The message of this body, validated once (DecodeError naming the field if the
+        driver's body is not one)."""
+        msg = self._msg
+        if msg is None:
+            try:
+                msg = self._msg = from_body(self.cls, self.fields)
+            except ValidationError as exc:
+                first = exc.errors()[0]
+                loc = ".".join(str(p) for p in first["loc"]) or "(body)"
+                raise DecodeError(self.where, f"field '{loc}': {first['msg']}", kind=f"field '{loc}'") from None
+        return msg
+
+
+Kept = BaseModel | BodySample
+"""What a client keeps of a device's data: the message, or a body that becomes one on use."""
 
 
 class Transport(Protocol):
@@ -72,8 +110,9 @@ class Transport(Protocol):
         """A request's reply payload (``grant`` attached); ServerTimeout if none, RequestFailed
         on an error reply."""
 
-    def decode_data(self, data: Any, msg_type: type[M], where: str) -> M:
-        """A device's data as ``msg_type`` (DecodeError naming ``where`` if it is not one)."""
+    def decode_data(self, data: Any, msg_type: type[M], where: str) -> M | BodySample:
+        """A device's data as ``msg_type``, or a BodySample of it (DecodeError naming ``where``
+        if it is not one)."""
 
     def devices(self) -> list[DeviceAddr]:
         """Every device the server announces."""

@@ -30,6 +30,8 @@ PATTERNS = {
     "lockstep b x": r"\(b\) closed loop tcp:.*?= (\d+) x real time",
     "lockstep b median step us": r"\(b\) closed loop tcp:.*?median step (\d+) us",
     "lockstep p x": r"\(p\) b with --cpu \d+:.*?= (\d+) x real time",
+    "lockstep i x": r"\(i\) b in process:.*?= (\d+) x real time",
+    "main job in process x": r"\(t\) the main job's W2 trial: in process (\d+) x real time",
 }
 
 
