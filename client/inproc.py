@@ -24,10 +24,9 @@ from typing import TYPE_CHECKING, Any, TypeVar
 from pydantic import BaseModel
 
 from ais.client.errors import ClientError, RequestFailed, ServerLost, ServerTimeout
-from ais.client.transport import BodySample, FrameData, OnBad
+from ais.client.transport import BodySample, FrameData, OnBad, StepClock
 from ais.proto import DecodeError, DeviceAddr
-from ais.proto.codec import from_body, message_name
-from ais.proto.sim import Clock, TaskState
+from ais.proto.codec import message_name
 from ais.server.core import DeviceServer, StepOut
 from ais.server.hosting import open_host
 from ais.server.watchdog import DEFAULT_TIMEOUT_S
@@ -36,40 +35,6 @@ if TYPE_CHECKING:
     from ais.client.player import PlayerClient
 
 M = TypeVar("M", bound=BaseModel)
-
-
-class StepClock:
-    """A step's Clock as an in-process client reads it: the fields of the core's step, with
-    the per-robot task states validated into messages on first use.
-
-    It has the attributes of :class:`~ais.proto.sim.Clock`; a Clock built from the same step
-    equals :meth:`message` (tests/net/test_inproc_transport.py).
-    """
-
-    __slots__ = ("time_s", "seq", "step_id", "control", "refused", "faults", "_tasks", "_task_bodies")
-
-    def __init__(self, out: StepOut) -> None:
-        self.time_s = float(out.time_s)
-        self.seq = out.seq
-        self.step_id = out.step_id
-        self.control = dict(out.control)  # a copy: the control table changes later
-        self.refused = out.refused
-        self.faults = out.faults
-        self._task_bodies = out.tasks
-        self._tasks: dict[str, TaskState] | None = None
-
-    @property
-    def tasks(self) -> dict[str, TaskState]:
-        """Per robot name, its task state (validated on first use)."""
-        tasks = self._tasks
-        if tasks is None:
-            tasks = self._tasks = {name: from_body(TaskState, body) for name, body in self._task_bodies.items()}
-        return tasks
-
-    def message(self) -> Clock:
-        """This step's Clock message."""
-        return Clock(time_s=self.time_s, seq=self.seq, step_id=self.step_id, tasks=self.tasks,
-                     control=self.control, refused=self.refused, faults=dict(self.faults))
 
 
 class InProcessFault(ClientError, RuntimeError):
@@ -109,7 +74,8 @@ class InProcessTransport:
 
     def _frame(self, out: StepOut) -> FrameData:
         paths = self._paths
-        return FrameData(StepClock(out),  # type: ignore[arg-type]  # what a client reads of a Clock
+        clock = StepClock(out.time_s, out.seq, out.step_id, out.tasks, out.control, out.refused, out.faults)
+        return FrameData(clock,  # type: ignore[arg-type]  # what a client reads of a Clock
                          {paths[addr]: body for addr, body in out.bodies.items()})
 
     def _call(self, what: str, fn: Any, *args: Any) -> Any:

@@ -43,7 +43,7 @@ from ais.client.errors import (
     ServerTimeout,
     UnknownDevice,
 )
-from ais.client.transport import BodySample, FrameData, Kept, Transport
+from ais.client.transport import BodySample, FrameData, Kept, StepClock, Transport
 from ais.proto import SCHEMA_VERSION, Ack, DecodeError, DeviceAddr, KeyLayout, decode, encode
 from ais.proto.codec import peek_type
 from ais.proto.control import SECRET_BYTES, ControlReq, ControlState, client_id_of
@@ -526,6 +526,17 @@ class PlayerClient:
     def task_state(self, robot: str) -> TaskState | None:
         """The robot's task progress in the latest frame (None before a read or if unknown)."""
         return self._clock.tasks.get(robot) if self._clock is not None else None
+
+    def task_done(self, robot: str) -> tuple[bool, float | None] | None:
+        """(complete, complete_time_s) of the robot's task in the latest frame, None as for
+        :meth:`task_state`: what a loop checks every step, without making a TaskState."""
+        clock = self._clock
+        if clock is None:
+            return None
+        if clock.__class__ is StepClock:
+            return clock.task_done(robot)  # type: ignore[attr-defined]
+        ts = clock.tasks.get(robot)
+        return None if ts is None else (ts.complete, ts.complete_time_s)
 
     # ---- commands -------------------------------------------------------------------------
 

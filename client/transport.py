@@ -27,7 +27,7 @@ from pydantic import BaseModel, ValidationError
 
 from ais.proto import DecodeError, DeviceAddr, KeyLayout
 from ais.proto.codec import Body, from_body
-from ais.proto.sim import Clock
+from ais.proto.sim import Clock, TaskState
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -76,6 +76,46 @@ class BodySample:
 
 Kept = BaseModel | BodySample
 """What a client keeps of a device's data: the message, or a body that becomes one on use."""
+
+
+class StepClock:
+    """A step's Clock as an in-process client reads it: the step's fields as the core made
+    them, the per-robot task states validated into messages on first use.
+
+    It has the attributes of :class:`~ais.proto.sim.Clock`; :meth:`message` is the Clock
+    validation gives for the same step (tests/net/test_inproc_samples.py).
+    """
+
+    __slots__ = ("time_s", "seq", "step_id", "control", "refused", "faults", "_tasks", "_task_bodies")
+
+    def __init__(self, time_s: float, seq: int, step_id: int, tasks: dict[str, Body], control: dict[str, str],
+                 refused: str = "", faults: dict[str, str] | None = None) -> None:
+        self.time_s = float(time_s)
+        self.seq = seq
+        self.step_id = step_id
+        self.control = dict(control)  # a copy: the control table changes later
+        self.refused = refused
+        self.faults = dict(faults) if faults else {}
+        self._task_bodies = tasks
+        self._tasks: dict[str, TaskState] | None = None
+
+    @property
+    def tasks(self) -> dict[str, TaskState]:
+        """Per robot name, its task state (validated on first use)."""
+        tasks = self._tasks
+        if tasks is None:
+            tasks = self._tasks = {name: from_body(TaskState, body) for name, body in self._task_bodies.items()}
+        return tasks
+
+    def task_done(self, robot: str) -> tuple[bool, float | None] | None:
+        """(complete, complete_time_s) of ``robot``'s task, read from its body (None: no task)."""
+        body = self._task_bodies.get(robot)
+        return None if body is None else (body["complete"], body["complete_time_s"])
+
+    def message(self) -> Clock:
+        """This step's Clock message."""
+        return Clock(time_s=self.time_s, seq=self.seq, step_id=self.step_id, tasks=self.tasks,
+                     control=self.control, refused=self.refused, faults=self.faults)
 
 
 class Transport(Protocol):

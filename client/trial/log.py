@@ -34,7 +34,20 @@ class TrialLog:
             self.trajectory.append((round(t, 6), float(x), float(y)))
             self._next_point += self.every_s
 
-    def close(self, t: float) -> None:
-        """End the trajectory at the trial's end time ``t`` [s]."""
+    def due(self, t: float) -> bool:
+        """Whether the step at ``t`` [s] records a trajectory point (its pose is needed)."""
+        return t + 1e-9 >= self._next_point
+
+    def tick(self, t: float) -> None:
+        """Record a step at ``t`` [s] that is not :meth:`due`, where the path is the server's
+        (ground truth) so no pose is needed: the odometry sum is then not kept."""
+        self.steps += 1
+        self.t = t
+
+    def close(self, t: float, last: tuple[float, float] | None = None) -> None:
+        """End the trajectory at the trial's end time ``t`` [s]; ``last``: the robot's (x, y)
+        [m] at the last step, if it was not recorded by :meth:`step`."""
+        if last is not None:
+            self._last = last
         if self.trajectory and self._last is not None and self.trajectory[-1][0] < round(t, 6):
             self.trajectory.append((round(t, 6), float(self._last[0]), float(self._last[1])))

@@ -145,15 +145,20 @@ def _drive(
     while True:
         client.read()
         t_rel = client.time_s - t_start
-        ts = client.task_state(name)
-        if ts is not None:
-            log.step(t_rel, ts.pose.x, ts.pose.y)
-        else:
+        # The task's completion every step; its pose (a TaskState) only when the trajectory
+        # takes a point: making one every step cost a batch step several per cent.
+        done = client.task_done(name)
+        if done is None:
             log.step(t_rel, b.position.x, b.position.y)
+        elif log.due(t_rel):
+            ts = client.task_state(name)
+            log.step(t_rel, ts.pose.x, ts.pose.y)  # type: ignore[union-attr]
+        else:
+            log.tick(t_rel)
         perc = io.read(client.time_s)
-        if ts is not None and ts.complete:
-            if ts.complete_time_s is not None:
-                t_rel = min(t_rel, max(0.0, ts.complete_time_s - t_start))
+        if done is not None and done[0]:
+            if done[1] is not None:
+                t_rel = min(t_rel, max(0.0, done[1] - t_start))
             main.finish(perc, goal=True)
             return t_rel, True
         if t_rel + 1e-9 >= limit:
@@ -162,8 +167,9 @@ def _drive(
         v, w = main.step(perc)
         io.set_speed(v, w)
         if on_step is not None:
-            on_step(t_rel, perc, main, ts)
+            on_step(t_rel, perc, main, client.task_state(name))
         if progress and t_rel + 1e-9 >= next_progress:
+            ts = client.task_state(name) if done is not None else None
             progress(_status(t_rel, main, ts.distance_m if ts is not None else log.odometry_m))
             next_progress += spec.progress_every_s
 
@@ -172,7 +178,7 @@ def _result(client: Any, spec: TrialSpec, b: Bound, main: MainModule, log: Trial
             completed: bool, reset: str) -> TrialResult:
     """The trial's record, with the server's task state (contacts, path) where it has a world."""
     ts = client.task_state(b.robot.name)
-    log.close(t_rel)
+    log.close(t_rel, (ts.pose.x, ts.pose.y) if ts is not None else None)
     return TrialResult(
         controller=spec.controller,
         robot=b.robot.name,

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from ais.client import BlobfinderProxy, IrProxy, PlayerClient, Position2dProxy
-from ais.client.inproc import StepClock, open_core
+from ais.client.inproc import open_core
 from ais.client.proxies import SonarProxy
-from ais.client.transport import BodySample
+from ais.client.transport import BodySample, StepClock
 from ais.proto import DecodeError
 from ais.proto.codec import from_body
 from ais.proto.sim import Clock
@@ -73,11 +73,14 @@ def test_the_step_clock_is_the_clock_message() -> None:
     try:
         out = core.start()
         for step in range(1, 30):
-            clock = StepClock(out)
+            clock = StepClock(out.time_s, out.seq, out.step_id, out.tasks, out.control, out.refused, out.faults)
             want = from_body(Clock, out.clock_body())
             assert clock.message() == want
             for name in ("time_s", "seq", "step_id", "control", "refused", "faults", "tasks"):
                 _same(getattr(clock, name), getattr(want, name))
+            for robot in ("pioneer", "epuck", "nobody"):
+                ts = want.tasks.get(robot)
+                assert clock.task_done(robot) == (None if ts is None else (ts.complete, ts.complete_time_s))
             out = core.step_commands(step, {}, b"") if core.control.holders else core._advance(step)
     finally:
         core.close()

@@ -20,14 +20,18 @@ from ais.server.core import DeviceServer
 from ais.server.hosting import open_host
 
 
-@pytest.mark.parametrize("world,controller,seed", [("W3", "idiotypic", 4), ("W2", "rl", 1)])
-def test_a_trial_is_the_same_in_process_and_over_zenoh(world: str, controller: str, seed: int) -> None:
-    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, max_time_s=90.0)
+# the last one reaches its goal at 113.9 s: the end of a completed trial is compared too
+@pytest.mark.parametrize("world,controller,seed,limit_s", [("W3", "idiotypic", 4, 90.0), ("W2", "rl", 1, 90.0),
+                                                           ("W1", "idiotypic", 0, 150.0)])
+def test_a_trial_is_the_same_in_process_and_over_zenoh(world: str, controller: str, seed: int,
+                                                       limit_s: float) -> None:
+    spec = TrialSpec(robot="pioneer", controller=controller, seed=seed, max_time_s=limit_s)
     inproc = run_embedded_trial(world, "pioneer", spec, transport="inproc")
     zenoh = run_embedded_trial(world, "pioneer", spec, transport="zenoh")
     a, b = dataclasses.asdict(inproc), dataclasses.asdict(zenoh)
     assert a == b, {k: (a[k], b[k]) for k in a if a[k] != b[k]}
-    assert inproc.steps == 900 and inproc.selections > 0 and len(inproc.trajectory) > 100
+    assert inproc.selections > 0 and len(inproc.trajectory) > 100
+    assert (inproc.completed, inproc.steps) == ((True, 1139) if world == "W1" else (False, 900))
 
 
 def test_a_reused_server_reset_runs_the_trial_a_fresh_one_runs() -> None:
