@@ -7,6 +7,11 @@ the world lands in the left columns. A face at perpendicular depth d spanning he
 H/2 - f (zb - h) / d, h the mount height. Faces are painted near to far onto rows not yet
 painted; what is left is floor below the horizon and sky above. Nothing beyond
 max_range_m is drawn.
+
+The blobfinder's sample needs no image: ``camera_runs`` computes the rows of each column
+as the image would show them, and the blobs from those runs, equal to the OpenCV
+blobfinder's on the painted image. The image is painted from the runs only when read
+(``SimCamera.image``: the camera device, the emulated e-puck's link, tools).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from ais.drivers.base import Data
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import CameraSpec
 from ais.drivers.sim import raycast as rc
+from ais.drivers.sim.camera_runs import MAX_CLASSES, RunBlobs, column_runs, paint_runs
 from ais.proto.bodies import body_maker
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.camera import CameraData
@@ -43,8 +49,17 @@ class SimCamera:
         self.cam = np.array([px, py, math.radians(yaw_deg), self.focal_px, spec.mount_height_m, spec.max_range_m])
         self.addr = DeviceAddr(robot=robot, interface=Interface.BLOBFINDER, index=spec.blobfinder.index)
         self.finder = BlobFinder(spec.blobfinder.colors, min_area_px=spec.blobfinder.min_area_px)
-        self.image = np.zeros((h, w, 3), np.uint8)
+        # More classes than one lookup word holds: render and run the OpenCV blobfinder.
+        self._run_blobs = RunBlobs(self.finder) if len(self.finder.classes) <= MAX_CLASSES else None
+        self._image: np.ndarray | None = np.zeros((h, w, 3), np.uint8)
         self.depth = np.zeros(w)
+        below = (np.arange(h) + 0.5) > 0.5 * h  # floor rows, as the background has them
+        self._horizon = int(np.count_nonzero(~below))
+        self._run_start = np.zeros(w + 1, np.int64)
+        self._run_r0 = np.zeros(w * h, np.int64)
+        self._run_r1 = np.zeros(w * h, np.int64)
+        self._run_rgb = np.zeros(w * h, np.int64)
+        self._sky_floor = (0, 0)
         self._hit_t = np.zeros((w, rc.MAX_HITS))
         self._hit_i = np.zeros((w, rc.MAX_HITS), np.int64)
         self._hit_k = np.zeros((w, rc.MAX_HITS))
@@ -62,7 +77,18 @@ class SimCamera:
             bg[~below] = scene.sky_rgb
             bg[below] = scene.floor_rgb
             self._background, self._bg_scene = bg, scene
+            sky, floor = (int(c[0]) << 16 | int(c[1]) << 8 | int(c[2]) for c in (scene.sky_rgb, scene.floor_rgb))
+            self._sky_floor = (sky, floor)
         return self._background  # type: ignore[return-value]
+
+    @property
+    def image(self) -> np.ndarray:
+        """The last image (H, W, 3) uint8: render()'s, or the last sample's painted now."""
+        if self._image is None:
+            img = np.empty((self.spec.height_px, self.spec.width_px, 3), np.uint8)
+            paint_runs(self._run_start, self._run_r0, self._run_r1, self._run_rgb, img)
+            self._image = img
+        return self._image
 
     def render(self, pose: np.ndarray, scene, owner: int) -> np.ndarray:
         """Render a fresh (H, W, 3) uint8 image from the world pose; fills self.depth."""
@@ -71,14 +97,40 @@ class SimCamera:
         rc.render_camera(pose, self.cam, self.cols, scene.seg, scene.rgb, scene.n_total, float(owner),
                          self.skin_m, scene.zlim, self._background_for(scene), img, depth, self._hit_t, self._hit_i,
                          self._hit_k, self._n_hit, self._work)
-        self.image = img
+        self._image = img
         self.depth = depth
         return img
 
+    def runs(self, pose: np.ndarray, scene, owner: int) -> int:
+        """The image's runs from the world pose (see camera_runs), no image; fills self.depth.
+
+        Returns the number of runs; the image, when read, is painted from them.
+        """
+        self._background_for(scene)
+        sky, floor = self._sky_floor
+        depth = np.empty(self.spec.width_px)
+        n = column_runs(pose, self.cam, self.cols, scene.seg, scene.rgb, scene.n_total, float(owner), self.skin_m,
+                        scene.zlim, self.spec.height_px, self._horizon, sky, floor, self._run_start, self._run_r0,
+                        self._run_r1, self._run_rgb, depth, self._hit_t, self._hit_i, self._hit_k, self._n_hit,
+                        self._work)
+        self._image = None
+        self.depth = depth
+        return n
+
+    def run_blob_bodies(self) -> list[Body]:
+        """The blobs of the last runs(), as BlobFinder.find_bodies finds them on its image."""
+        assert self._run_blobs is not None
+        return self._run_blobs.bodies(self._run_start, self._run_r0, self._run_r1, self._run_rgb,
+                                      self.spec.height_px, self.depth)
+
     def sample(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Data:
-        """Render, and run the blobfinder on the image: a BlobfinderData body."""
-        img = self.render(pose, scene, owner)
-        blobs = self.finder.find_bodies(img, self.depth)
+        """The blobs of the image from the world pose: a BlobfinderData body (the image
+        itself is painted only if read)."""
+        if self._run_blobs is None:
+            blobs = self.finder.find_bodies(self.render(pose, scene, owner), self.depth)
+        else:
+            self.runs(pose, scene, owner)
+            blobs = self.run_blob_bodies()
         return BlobfinderData, _BLOBFINDER(stamp=stamp, width=self.spec.width_px, height=self.spec.height_px,
                                            blobs=blobs)
 
@@ -86,8 +138,8 @@ class SimCamera:
 class CameraImages:
     """The camera device of one robot: its image every ``every`` steps, as CameraData bodies.
 
-    At the description's size the image is the one the blobfinder's camera rendered this
-    step (nothing is drawn twice); at another size a camera of that size renders it anew,
+    At the description's size the image is painted from the runs the blobfinder's camera
+    found this step (nothing is cast twice), on the steps that publish one only; at another size a camera of that size renders it anew,
     on the steps that publish one only.
     """
 

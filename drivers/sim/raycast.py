@@ -170,20 +170,15 @@ def cast_rangers(pose, rays, noise, seg, n_total, self_owner, skin, params, tabl
             ranges[k] = min(max(d, lo), hi)
 
 
-@njit(cache=True)
-def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, background, img, depth,
-                  hit_t, hit_i, hit_k, n_hit, work):
-    """Render an RGB image by one ray per column, painting faces near to far.
+@njit(cache=True, inline="always")
+def gather_hits(pose, cam, cols, seg, n_total, self_owner, skin, w_img, hit_t, hit_i, hit_k, n_hit, work):
+    """Every face along every camera column within range, nearest first (see render_camera).
 
-    cam: local x, local y, local yaw [rad], focal length [px], mount height [m], max range [m];
-    cols: (W, 2) per column the unit direction in the camera frame (forward, left);
-    zlim: lowest bottom and highest top [m] of anything in the scene; background: (H, W, 3)
-    sky above the horizon, floor below; depth[c]: distance [m] to the nearest face painted
-    in column c, 0 when none. hit_t/hit_i/hit_k (W, MAX_HITS), n_hit (W,), work (4, W):
-    scratch. The robot's own outline is not seen.
+    Fills hit_t (ray distance [m]), hit_i (segment row) and hit_k (sort key: markers a hair
+    nearer, so a marker painted on a wall wins the tie) per column, n_hit per column; each
+    segment is tested only on the columns its ends project to (clipped to the space in front).
+    Inlined into each camera kernel: one definition of which faces a column holds.
     """
-    h_img = img.shape[0]
-    w_img = img.shape[1]
     c = math.cos(pose[2])
     s = math.sin(pose[2])
     ox = pose[0] + c * cam[0] - s * cam[1]
@@ -192,9 +187,7 @@ def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, ba
     cyaw = math.cos(yaw)
     syaw = math.sin(yaw)
     f = cam[3]
-    hcam = cam[4]
     tmax = cam[5]
-    cyp = 0.5 * h_img
     oxs = work[0]
     oys = work[1]
     dxs = work[2]
@@ -209,8 +202,6 @@ def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, ba
         dys[col] = syaw * u + cyaw * v
         n_hit[col] = 0
     half_w = 0.5 * w_img
-    # Gather every face along every column, kept sorted nearest first. Each segment is
-    # tested only on the columns its ends project to (clipped to the space in front).
     for i in range(n_total):
         if seg[i, OWNER] == self_owner or _beyond(seg, i, ox, oy, tmax + skin):
             continue
@@ -270,6 +261,47 @@ def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, ba
             hit_i[col, j] = i
             hit_k[col, j] = key
             n_hit[col] = nh + 1
+
+
+@njit(cache=True, inline="always")
+def last_face(seg, hit_i, col, nh, occ_lo, occ_hi):
+    """Index of the farthest hit of column col that can show: the first that spans every
+    height in the scene and the eye (occ_lo..occ_hi) hides everything behind it."""
+    for j in range(nh):
+        i = hit_i[col, j]
+        if seg[i, ZB] <= occ_lo and seg[i, ZT] >= occ_hi:
+            return j
+    return nh - 1
+
+
+@njit(cache=True, inline="always")
+def face_rows(seg, i, t, u, cyp, f, hcam, h_img):
+    """First and last image row of face i hit at ray distance t in a column of forward
+    component u (rows whose centres lie within the face's heights; r0 > r1: none)."""
+    d = max(t * u, NEAR_M)  # perpendicular depth along the optical axis
+    r0 = max(0, int(math.ceil(cyp - f * (seg[i, ZT] - hcam) / d - 0.5)))
+    r1 = min(h_img - 1, int(math.floor(cyp - f * (seg[i, ZB] - hcam) / d - 0.5)))
+    return r0, r1
+
+
+@njit(cache=True)
+def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, background, img, depth,
+                  hit_t, hit_i, hit_k, n_hit, work):
+    """Render an RGB image by one ray per column, painting faces near to far.
+
+    cam: local x, local y, local yaw [rad], focal length [px], mount height [m], max range [m];
+    cols: (W, 2) per column the unit direction in the camera frame (forward, left);
+    zlim: lowest bottom and highest top [m] of anything in the scene; background: (H, W, 3)
+    sky above the horizon, floor below; depth[c]: distance [m] to the nearest face painted
+    in column c, 0 when none. hit_t/hit_i/hit_k (W, MAX_HITS), n_hit (W,), work (4, W):
+    scratch. The robot's own outline is not seen.
+    """
+    h_img = img.shape[0]
+    w_img = img.shape[1]
+    gather_hits(pose, cam, cols, seg, n_total, self_owner, skin, w_img, hit_t, hit_i, hit_k, n_hit, work)
+    f = cam[3]
+    hcam = cam[4]
+    cyp = 0.5 * h_img
     # A flat loop: numba's broadcasting img[:] = background costs 25x more.
     flat = img.reshape(-1)
     src = background.reshape(-1)
@@ -281,20 +313,12 @@ def render_camera(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, ba
     for col in range(w_img):
         u = cols[col, 0]
         depth[col] = 0.0
-        nh = n_hit[col]
-        last = nh - 1
-        for j in range(nh):
-            i = hit_i[col, j]
-            if seg[i, ZB] <= occ_lo and seg[i, ZT] >= occ_hi:
-                last = j
-                break
+        last = last_face(seg, hit_i, col, n_hit[col], occ_lo, occ_hi)
         # Painter's order, far to near: the same picture as painting near to far onto rows
         # still empty; the nearest face that covers a row gives the column's depth.
         for j in range(last, -1, -1):
             i = hit_i[col, j]
-            d = max(hit_t[col, j] * u, NEAR_M)  # perpendicular depth along the optical axis
-            r0 = max(0, int(math.ceil(cyp - f * (seg[i, ZT] - hcam) / d - 0.5)))
-            r1 = min(h_img - 1, int(math.floor(cyp - f * (seg[i, ZB] - hcam) / d - 0.5)))
+            r0, r1 = face_rows(seg, i, hit_t[col, j], u, cyp, f, hcam, h_img)
             if r0 > r1:
                 continue
             depth[col] = hit_t[col, j]
