@@ -24,7 +24,7 @@ from ais.drivers.base import Data
 from ais.drivers.blobfinder import BlobFinder
 from ais.drivers.description import CameraSpec
 from ais.drivers.sim import raycast as rc
-from ais.drivers.sim.camera_runs import MAX_CLASSES, RunBlobs, column_runs, paint_runs
+from ais.drivers.sim.camera_runs import MAX_CLASSES, RUNS_PER_COLUMN, RunBlobs, column_runs, paint_runs
 from ais.proto.bodies import body_maker
 from ais.proto.blobfinder import BlobfinderData
 from ais.proto.camera import CameraData
@@ -56,9 +56,8 @@ class SimCamera:
         below = (np.arange(h) + 0.5) > 0.5 * h  # floor rows, as the background has them
         self._horizon = int(np.count_nonzero(~below))
         self._run_start = np.zeros(w + 1, np.int64)
-        self._run_r0 = np.zeros(w * h, np.int64)
-        self._run_r1 = np.zeros(w * h, np.int64)
-        self._run_rgb = np.zeros(w * h, np.int64)
+        n_runs = w * min(h, RUNS_PER_COLUMN)
+        self._runs = np.zeros((3, n_runs), np.int64)
         self._sky_floor = (0, 0)
         self._hit_t = np.zeros((w, rc.MAX_HITS))
         self._hit_i = np.zeros((w, rc.MAX_HITS), np.int64)
@@ -86,7 +85,7 @@ class SimCamera:
         """The last image (H, W, 3) uint8: render()'s, or the last sample's painted now."""
         if self._image is None:
             img = np.empty((self.spec.height_px, self.spec.width_px, 3), np.uint8)
-            paint_runs(self._run_start, self._run_r0, self._run_r1, self._run_rgb, img)
+            paint_runs(self._run_start, self._runs, img)
             self._image = img
         return self._image
 
@@ -110,9 +109,7 @@ class SimCamera:
         sky, floor = self._sky_floor
         depth = np.empty(self.spec.width_px)
         n = column_runs(pose, self.cam, self.cols, scene.seg, scene.rgb, scene.n_total, float(owner), self.skin_m,
-                        scene.zlim, self.spec.height_px, self._horizon, sky, floor, self._run_start, self._run_r0,
-                        self._run_r1, self._run_rgb, depth, self._hit_t, self._hit_i, self._hit_k, self._n_hit,
-                        self._work)
+                        scene.zlim, self.spec.height_px, self._horizon, sky, floor, self._run_start, self._runs, depth)
         self._image = None
         self.depth = depth
         return n
@@ -120,8 +117,7 @@ class SimCamera:
     def run_blob_bodies(self) -> list[Body]:
         """The blobs of the last runs(), as BlobFinder.find_bodies finds them on its image."""
         assert self._run_blobs is not None
-        return self._run_blobs.bodies(self._run_start, self._run_r0, self._run_r1, self._run_rgb,
-                                      self.spec.height_px, self.depth)
+        return self._run_blobs.bodies(self._run_start, self._runs, self.spec.height_px, self.depth)
 
     def sample(self, pose: np.ndarray, scene, owner: int, stamp: Body) -> Data:
         """The blobs of the image from the world pose: a BlobfinderData body (the image

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from ais.drivers.blobfinder import BlobFinder
-from ais.drivers.sim.raycast import face_rows, gather_hits, last_face
+from ais.drivers.sim.raycast import MAX_HITS, face_rows, gather_hits, occludes
 from ais.proto.bodies import body_maker
 from ais.proto.blobfinder import Blob
 from ais.proto.codec import Body
@@ -33,41 +33,49 @@ from ais.proto.codec import Body
 _BLOB = body_maker(Blob)
 
 MAX_CLASSES = 63  # class bits in one int64 lookup word
+# Runs in one column at most: the nearest face is one, each farther one adds at most two
+# (it fills gaps between nearer ones, leaving at most one more gap), the background one per
+# gap left plus the horizon's split; and never more than the column's rows.
+RUNS_PER_COLUMN = 2 * MAX_HITS + 2
+# Rows of the runs table: first row, last row, colour 0xRRGGBB of each run.
+RUN_R0, RUN_R1, RUN_RGB = range(3)
 # Columns of a blob row from run_blobs.
 B_ID, B_AREA, B_X, B_Y, B_LEFT, B_RIGHT, B_TOP, B_BOTTOM, B_LABEL = range(9)
 B_COLS = 9
 
 
 @njit(cache=True, inline="always")
-def _emit(run_r0, run_r1, run_rgb, n, a, b, rgb):
-    run_r0[n] = a
-    run_r1[n] = b
-    run_rgb[n] = rgb
-    return n + 1
-
-
-@njit(cache=True, inline="always")
-def _emit_background(run_r0, run_r1, run_rgb, n, a, b, horizon, sky, floor):
+def _background(end, colour, a, b, horizon, sky, floor):
     """Rows a..b of no face: sky above the horizon row, floor from it on."""
     if a < horizon:
-        n = _emit(run_r0, run_r1, run_rgb, n, a, min(b, horizon - 1), sky)
+        end[a] = min(b, horizon - 1)
+        colour[a] = sky
     if b >= horizon:
-        n = _emit(run_r0, run_r1, run_rgb, n, max(a, horizon), b, floor)
-    return n
+        end[max(a, horizon)] = b
+        colour[max(a, horizon)] = floor
 
 
 @njit(cache=True)
 def column_runs(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, h_img, horizon, sky, floor,
-                run_start, run_r0, run_r1, run_rgb, depth, hit_t, hit_i, hit_k, n_hit, work):
+                run_start, runs, depth):
     """The runs of the image render_camera paints, and its depth; returns the number of runs.
 
-    Arguments as render_camera's, without the image: h_img rows; horizon: the first floor
-    row (rows whose centre lies below H/2); sky, floor: 0xRRGGBB. Out: the runs of column c
-    are run_start[c]..run_start[c + 1] - 1, top to bottom, rows run_r0..run_r1, colour
-    run_rgb (0xRRGGBB); run_* hold W * H (no column has more runs than rows).
+    Arguments as render_camera's, without the image and scratch: h_img rows; horizon: the
+    first floor row (rows whose centre lies below H/2); sky, floor: 0xRRGGBB. Out: the runs
+    of column c are run_start[c]..run_start[c + 1] - 1 of runs (3, W * min(H,
+    RUNS_PER_COLUMN)), top to bottom, rows RUN_R0..RUN_R1, colour RUN_RGB.
     """
     w_img = cols.shape[0]
+    # scratch made here: passing arrays costs more than allocating them
+    hit_t = np.empty((w_img, MAX_HITS))
+    hit_i = np.empty((w_img, MAX_HITS), np.int64)
+    hit_k = np.empty((w_img, MAX_HITS))
+    n_hit = np.empty(w_img, np.int64)
+    work = np.empty((4, w_img))
     gather_hits(pose, cam, cols, seg, n_total, self_owner, skin, w_img, hit_t, hit_i, hit_k, n_hit, work)
+    run_r0 = runs[RUN_R0]
+    run_r1 = runs[RUN_R1]
+    run_rgb = runs[RUN_RGB]
     f = cam[3]
     hcam = cam[4]
     cyp = 0.5 * h_img
@@ -76,19 +84,24 @@ def column_runs(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, h_im
     # The rows already covered by nearer faces: sorted, disjoint, touching ones merged.
     cov_lo = np.empty(h_img + 1, np.int64)
     cov_hi = np.empty(h_img + 1, np.int64)
+    # The column's runs by first row (they never share one): last row and colour.
+    end = np.empty(h_img, np.int64)
+    colour_at = np.empty(h_img, np.int64)
     n = 0
     for col in range(w_img):
         run_start[col] = n
         u = cols[col, 0]
         depth[col] = 0.0
-        last = last_face(seg, hit_i, col, n_hit[col], occ_lo, occ_hi)
         g = 0
-        # Near to far, each face shows on the rows no nearer face covers (render_camera
-        # paints far to near: the same picture); the nearest face with rows gives the depth.
-        for j in range(last + 1):
+        # Near to far, each face shows on the rows no nearer face covers, up to the first
+        # that occludes (render_camera paints far to near from it: the same picture); the
+        # nearest face with rows gives the depth.
+        for j in range(n_hit[col]):
             i = hit_i[col, j]
             r0, r1 = face_rows(seg, i, hit_t[col, j], u, cyp, f, hcam, h_img)
             if r0 > r1:
+                if occludes(seg, i, occ_lo, occ_hi):
+                    break
                 continue
             if g == 0:
                 depth[col] = hit_t[col, j]
@@ -100,11 +113,13 @@ def column_runs(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, h_im
             cur = r0
             while e < g and cov_lo[e] <= r1 + 1:
                 if cov_lo[e] > cur and cur <= r1:
-                    n = _emit(run_r0, run_r1, run_rgb, n, cur, min(cov_lo[e] - 1, r1), colour)
+                    end[cur] = min(cov_lo[e] - 1, r1)
+                    colour_at[cur] = colour
                 cur = max(cur, cov_hi[e] + 1)
                 e += 1
             if cur <= r1:
-                n = _emit(run_r0, run_r1, run_rgb, n, cur, r1, colour)
+                end[cur] = r1
+                colour_at[cur] = colour
             # covered intervals a..e-1 merge with [r0, r1] into one
             if e == a:
                 for q in range(g, a, -1):
@@ -124,44 +139,37 @@ def column_runs(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, h_im
                         cov_lo[q] = cov_lo[q + shift]
                         cov_hi[q] = cov_hi[q + shift]
                     g -= shift
-            if g == 1 and cov_lo[0] == 0 and cov_hi[0] == h_img - 1:
-                break  # the column is full: nothing farther shows
+            if occludes(seg, i, occ_lo, occ_hi) or (g == 1 and cov_lo[0] == 0 and cov_hi[0] == h_img - 1):
+                break  # nothing farther shows
         cur = 0
         for q in range(g):
             if cov_lo[q] > cur:
-                n = _emit_background(run_r0, run_r1, run_rgb, n, cur, cov_lo[q] - 1, horizon, sky, floor)
+                _background(end, colour_at, cur, cov_lo[q] - 1, horizon, sky, floor)
             cur = cov_hi[q] + 1
         if cur <= h_img - 1:
-            n = _emit_background(run_r0, run_r1, run_rgb, n, cur, h_img - 1, horizon, sky, floor)
-        # top to bottom (faces came near to far)
-        first = run_start[col]
-        for q in range(first + 1, n):
-            a0 = run_r0[q]
-            a1 = run_r1[q]
-            ac = run_rgb[q]
-            k = q
-            while k > first and run_r0[k - 1] > a0:
-                run_r0[k] = run_r0[k - 1]
-                run_r1[k] = run_r1[k - 1]
-                run_rgb[k] = run_rgb[k - 1]
-                k -= 1
-            run_r0[k] = a0
-            run_r1[k] = a1
-            run_rgb[k] = ac
+            _background(end, colour_at, cur, h_img - 1, horizon, sky, floor)
+        # the runs tile the column: top to bottom from row 0
+        r = 0
+        while r < h_img:
+            run_r0[n] = r
+            run_r1[n] = end[r]
+            run_rgb[n] = colour_at[r]
+            n += 1
+            r = end[r] + 1
     run_start[w_img] = n
     return n
 
 
 @njit(cache=True)
-def paint_runs(run_start, run_r0, run_r1, run_rgb, img):
+def paint_runs(run_start, runs, img):
     """Paint the runs into img (H, W, 3) uint8: the image render_camera paints."""
     for col in range(run_start.shape[0] - 1):
         for q in range(run_start[col], run_start[col + 1]):
-            p = run_rgb[q]
+            p = runs[RUN_RGB, q]
             r = np.uint8((p >> 16) & 0xFF)
             g = np.uint8((p >> 8) & 0xFF)
             b = np.uint8(p & 0xFF)
-            for row in range(run_r0[q], run_r1[q] + 1):
+            for row in range(runs[RUN_R0, q], runs[RUN_R1, q] + 1):
                 img[row, col, 0] = r
                 img[row, col, 1] = g
                 img[row, col, 2] = b
@@ -188,37 +196,46 @@ def _before(out, p, q):
 
 
 @njit(cache=True)
-def run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, lut, n_classes, min_area):
-    """The blobs of the runs: an (N, B_COLS) int64 table, one row per blob, in find_bodies' order.
+def run_blobs(run_start, runs, h_img, lut, n_classes, min_area, out):
+    """The blobs of the runs into out (M, B_COLS) int64, in find_bodies' order; returns their number.
 
     lut: (3, 256) int64, bit k of lut[ch, v] set when value v of channel ch lies within class
     k's tolerance (BlobFinder's lookup tables). Per row: class, area, centroid column and row
     (rounded as BlobFinder does), left, right, top, bottom, and the OpenCV label order key.
+    More blobs than out has rows: the count only (call again with a larger out).
     """
     w_img = run_start.shape[0] - 1
     n_runs = run_start[w_img]
-    bits = np.empty(n_runs, np.int64)
+    run_r0 = runs[RUN_R0]
+    run_r1 = runs[RUN_R1]
+    run_rgb = runs[RUN_RGB]
     anyb = 0
     for q in range(n_runs):
         p = run_rgb[q]
-        b = lut[0, (p >> 16) & 0xFF] & lut[1, (p >> 8) & 0xFF] & lut[2, p & 0xFF]
-        bits[q] = b
-        anyb |= b
-    out = np.empty((0, B_COLS), np.int64)
+        anyb |= lut[0, (p >> 16) & 0xFF] & lut[1, (p >> 8) & 0xFF] & lut[2, p & 0xFF]
     if anyb == 0:
-        return out
-    # per class run of one class: column, rows; union-find parent; component sums at the root
-    cr_col = np.empty(n_runs, np.int64)
-    cr_r0 = np.empty(n_runs, np.int64)
-    cr_r1 = np.empty(n_runs, np.int64)
-    parent = np.empty(n_runs, np.int64)
-    col_first = np.empty(w_img + 1, np.int64)
-    area = np.empty(n_runs, np.int64)
-    sum_x = np.empty(n_runs, np.int64)
-    sum_y = np.empty(n_runs, np.int64)
-    box = np.empty((n_runs, 4), np.int64)
-    label = np.empty(n_runs, np.int64)
-    out = np.empty((n_runs * n_classes, B_COLS), np.int64)
+        return 0  # most images: no run of any class
+    # One block of scratch: class bits per run; per run of one class its column and rows and
+    # union-find parent; per component (at its root run) area, sums, box and label key.
+    scratch = np.empty((14, n_runs + w_img + 1), np.int64)
+    bits = scratch[0]
+    for q in range(n_runs):
+        p = run_rgb[q]
+        bits[q] = lut[0, (p >> 16) & 0xFF] & lut[1, (p >> 8) & 0xFF] & lut[2, p & 0xFF]
+    cr_col = scratch[1]
+    cr_r0 = scratch[2]
+    cr_r1 = scratch[3]
+    parent = scratch[4]
+    col_first = scratch[5]
+    area = scratch[6]
+    sum_x = scratch[7]
+    sum_y = scratch[8]
+    b_left = scratch[9]
+    b_right = scratch[10]
+    b_top = scratch[11]
+    b_bottom = scratch[12]
+    label = scratch[13]
+    row = np.empty(B_COLS, np.int64)
     nb = 0
     for k in range(n_classes):
         if not (anyb >> k) & 1:
@@ -226,9 +243,7 @@ def run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, lut, n_classes, min_are
         m = 0
         count = 0
         top = h_img
-        bottom = -1
         left = w_img
-        right = -1
         for c in range(w_img):
             col_first[c] = m
             for q in range(run_start[c], run_start[c + 1]):
@@ -244,9 +259,7 @@ def run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, lut, n_classes, min_are
                         m += 1
                     count += b - a + 1
                     top = min(top, a)
-                    bottom = max(bottom, b)
                     left = min(left, c)
-                    right = max(right, c)
         col_first[w_img] = m
         if count < min_area:
             continue  # as find_bodies: a class with fewer pixels has no blob
@@ -275,10 +288,10 @@ def run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, lut, n_classes, min_are
                 area[q] = 0
                 sum_x[q] = 0
                 sum_y[q] = 0
-                box[q, 0] = w_img
-                box[q, 1] = -1
-                box[q, 2] = h_img
-                box[q, 3] = -1
+                b_left[q] = w_img
+                b_right[q] = -1
+                b_top[q] = h_img
+                b_bottom[q] = -1
                 label[q] = h_img * w_img
         for q in range(m):
             r = _root(parent, q)
@@ -286,40 +299,45 @@ def run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, lut, n_classes, min_are
             a = cr_r0[q]
             b = cr_r1[q]
             ln = b - a + 1
-            # OpenCV sums pixel coordinates within the labelled box (the class's bounding box)
+            # OpenCV sums pixel coordinates within the box it labels (the class's bounding box)
             area[r] += ln
             sum_x[r] += (c - left) * ln
             sum_y[r] += (a - top + b - top) * ln // 2
-            box[r, 0] = min(box[r, 0], c)
-            box[r, 1] = max(box[r, 1], c)
-            box[r, 2] = min(box[r, 2], a)
-            box[r, 3] = max(box[r, 3], b)
+            b_left[r] = min(b_left[r], c)
+            b_right[r] = max(b_right[r], c)
+            b_top[r] = min(b_top[r], a)
+            b_bottom[r] = max(b_bottom[r], b)
             label[r] = min(label[r], ((a - top) // 2) * w_img + (c - left) // 2)
         for q in range(m):
             if parent[q] != q or area[q] < min_area:
                 continue
+            if nb >= out.shape[0]:
+                nb += 1  # out is full: count only
+                continue
+            # the centroid as OpenCV's (sum / area in the box) rounded as BlobFinder._add
             x = int(sum_x[q] / area[q] + left + 0.5)
             y = int(sum_y[q] / area[q] + top + 0.5)
             out[nb, B_ID] = k
             out[nb, B_AREA] = area[q]
             out[nb, B_X] = min(max(x, 0), w_img - 1)
             out[nb, B_Y] = min(max(y, 0), h_img - 1)
-            out[nb, B_LEFT] = box[q, 0]
-            out[nb, B_RIGHT] = box[q, 1]
-            out[nb, B_TOP] = box[q, 2]
-            out[nb, B_BOTTOM] = box[q, 3]
+            out[nb, B_LEFT] = b_left[q]
+            out[nb, B_RIGHT] = b_right[q]
+            out[nb, B_TOP] = b_top[q]
+            out[nb, B_BOTTOM] = b_bottom[q]
             out[nb, B_LABEL] = label[q]
             # insertion into the sorted rows
             j = nb
             while j > 0 and _before(out, nb, j - 1):
                 j -= 1
             if j < nb:
-                row = out[nb].copy()
+                for t in range(B_COLS):
+                    row[t] = out[nb, t]
                 for t in range(nb, j, -1):
                     out[t] = out[t - 1]
                 out[j] = row
             nb += 1
-    return out[:nb]
+    return nb
 
 
 class RunBlobs:
@@ -337,12 +355,18 @@ class RunBlobs:
         self.n_classes = len(finder.classes)
         self.min_area_px = finder.min_area_px
         self.colors = [cc.rgb for cc in finder.classes]
+        self._out = np.empty((16, B_COLS), np.int64)  # grown when an image has more blobs
 
-    def bodies(self, run_start: np.ndarray, run_r0: np.ndarray, run_r1: np.ndarray, run_rgb: np.ndarray,
-               h_img: int, depth: np.ndarray) -> list[Body]:
-        """The blobs as find_bodies gives them (dumped Blob bodies, largest first)."""
-        rows = run_blobs(run_start, run_r0, run_r1, run_rgb, h_img, self.lut, self.n_classes,
-                         self.min_area_px).tolist()
+    def bodies(self, run_start: np.ndarray, runs: np.ndarray, h_img: int, depth: np.ndarray) -> list[Body]:
+        """The blobs of column_runs' runs as find_bodies gives them on the image (dumped Blob
+        bodies, largest first); depth: per column [m], a blob's range at its centroid column."""
+        n = run_blobs(run_start, runs, h_img, self.lut, self.n_classes, self.min_area_px, self._out)
+        if n == 0:
+            return []
+        if n > len(self._out):
+            self._out = np.empty((2 * n, B_COLS), np.int64)
+            n = run_blobs(run_start, runs, h_img, self.lut, self.n_classes, self.min_area_px, self._out)
+        rows = self._out[:n].tolist()
         colors = self.colors
         blobs: list[Body] = []
         for cls, area, x, y, left, right, top, bottom, _ in rows:
@@ -352,4 +376,4 @@ class RunBlobs:
         return blobs
 
 
-__all__ = ["MAX_CLASSES", "RunBlobs", "column_runs", "paint_runs", "run_blobs"]
+__all__ = ["MAX_CLASSES", "RUNS_PER_COLUMN", "RUN_R0", "RUN_R1", "RUN_RGB", "RunBlobs", "column_runs", "paint_runs", "run_blobs"]

@@ -264,12 +264,17 @@ def gather_hits(pose, cam, cols, seg, n_total, self_owner, skin, w_img, hit_t, h
 
 
 @njit(cache=True, inline="always")
+def occludes(seg, i, occ_lo, occ_hi):
+    """Does face i hide everything behind it: does it span every height in the scene and the
+    eye (occ_lo..occ_hi)?"""
+    return seg[i, ZB] <= occ_lo and seg[i, ZT] >= occ_hi
+
+
+@njit(cache=True, inline="always")
 def last_face(seg, hit_i, col, nh, occ_lo, occ_hi):
-    """Index of the farthest hit of column col that can show: the first that spans every
-    height in the scene and the eye (occ_lo..occ_hi) hides everything behind it."""
+    """Index of the farthest hit of column col that can show: the first that occludes."""
     for j in range(nh):
-        i = hit_i[col, j]
-        if seg[i, ZB] <= occ_lo and seg[i, ZT] >= occ_hi:
+        if occludes(seg, hit_i[col, j], occ_lo, occ_hi):
             return j
     return nh - 1
 

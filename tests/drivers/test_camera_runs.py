@@ -28,7 +28,7 @@ RED, GREEN, GREY = (255, 0, 0), (0, 255, 0), (150, 150, 150)
 
 
 def runs_of(img: np.ndarray, split: np.random.Generator | None = None):
-    """run_start, run_r0, run_r1, run_rgb of an image, top to bottom per column; split: cut
+    """run_start and the runs table of an image, top to bottom per column; split: cut
     some runs of one colour in two (runs touching within a column, as faces of one colour give)."""
     h, w = img.shape[:2]
     packed = img[..., 0].astype(np.int64) << 16 | img[..., 1].astype(np.int64) << 8 | img[..., 2]
@@ -44,7 +44,7 @@ def runs_of(img: np.ndarray, split: np.random.Generator | None = None):
             rgb.append(packed[r, c])
             r = e + 1
         start.append(len(r0))
-    return tuple(np.array(a, np.int64) for a in (start, r0, r1, rgb))
+    return np.array(start, np.int64), np.array([r0, r1, rgb], np.int64).reshape(3, -1)
 
 
 def run_bodies(finder: BlobFinder, img: np.ndarray, depth: np.ndarray, split=None) -> list:
@@ -60,7 +60,7 @@ def check_camera(cam: SimCamera, pose: np.ndarray, scene, owner: int) -> list:
     assert np.array_equal(cam.depth, depth)
     assert cam.run_blob_bodies() == want
     # every column tiled top to bottom by its runs
-    start, r0, r1 = cam._run_start, cam._run_r0, cam._run_r1
+    start, (r0, r1, _) = cam._run_start, cam._runs
     assert start[-1] == n and np.all(r0[start[:-1]] == 0) and np.all(r1[start[1:] - 1] == cam.spec.height_px - 1)
     inner = np.setdiff1d(np.arange(n - 1), start[1:] - 1)
     assert np.all(r0[inner + 1] == r1[inner] + 1)
@@ -129,7 +129,7 @@ PALETTE = np.array([RED, (255, 48, 0), (255, 96, 0), (0, 0, 255), (100, 100, 100
 def test_random_run_images_equal_opencv() -> None:
     """Columns of random runs: touching, diagonal, split, in two classes, many equal blobs."""
     rng = np.random.default_rng(0)
-    ties = 0
+    ties = crowded = 0
     for it in range(1500):
         h, w = int(rng.integers(1, 20)), int(rng.integers(1, 24))
         img = PALETTE[rng.choice(len(PALETTE), size=(h, w), p=[0.15, 0.05, 0.05, 0.1, 0.4, 0.25])]
@@ -142,7 +142,9 @@ def test_random_run_images_equal_opencv() -> None:
         assert run_bodies(finder, img, depth, rng if it % 3 else None) == want
         keys = [(b["area"], b["id"], b["x"]) for b in want]
         ties += len(keys) - len(set(keys))
+        crowded += len(want) > 16
     assert ties > 100  # the order among equal blobs was exercised
+    assert crowded > 10  # and more blobs than RunBlobs' first table holds
 
 
 def test_diagonal_runs_join_and_a_gap_separates() -> None:
