@@ -6,8 +6,11 @@ Case 1: one Pioneer (16 sonars, 80 x 60 camera + blobfinder) in W2 at a 0.1 s co
 driving a simple sonar wander. Case 2: the e-puck (8 IR, 52 x 39 camera) in the e-puck maze
 E, IR wander. For each: engine.step() + engine.sample() together (the data as aisd packs
 it; the wander reads the validated models outside the timing), and a breakdown over the
-same trajectory (physics = engine.step(), rangers, camera render, blobfinder, odometry
-message). Reported over the whole run and from the median step (robust to other load on the
+same trajectory (physics = engine.step(), rangers, camera runs and run blobs (the
+blobfinder's sample: camera_runs, no image), odometry message). Beside it, at the same
+poses, the image path the sample replaced: render the image, then the OpenCV blobfinder
+on it (what real cameras still run), and the ratio of the two (the blobs are the same).
+Reported over the whole run and from the median step (robust to other load on the
 machine). Target: >= 2000x real time for step + sample. ``--quick``: 2 simulated s per case.
 """
 
@@ -39,6 +42,8 @@ def load_layout(name: str) -> tuple[Layout, str]:
 
 
 position2d_body = body_maker(Position2dData)
+# The breakdown's parts: the sample's own, then the image path it replaced (beside it).
+NAMES = ["physics", "rangers", "camera runs", "run blobs", "odometry msg", "camera render", "blobfinder"]
 
 
 def wander(data, robot: str) -> Position2dCmd:
@@ -101,8 +106,8 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
         eng.step()
         eng.command("r", wander(messages(eng.sample()), "r"))
     r = eng.robots["r"]
-    names = ["physics", "rangers", "camera render", "blobfinder", "odometry msg"]
-    times = np.zeros((steps, len(names)))
+    cam = r.camera
+    times = np.zeros((steps, len(NAMES)))
     for k in range(steps):
         t0 = pc()
         eng.step()
@@ -112,19 +117,37 @@ def run(platform: str, layout: Layout, sim_s: float, physics_dt: float) -> dict[
         t2 = pc()
         r.rangers.sample(pose, eng.scene, r._sense_rng, r.owner, stamp)
         t3 = pc()
-        img = r.camera.render(pose, eng.scene, r.owner)
+        # the sample's path and the image path, in turn first (neither gets the warm caches)
+        for path in ((0, 1) if k % 2 else (1, 0)):
+            if path == 0:
+                ta = pc()
+                cam.runs(pose, eng.scene, r.owner)
+                tb = pc()
+                new = cam.run_blob_bodies()
+                tc = pc()
+                times[k, 2:4] = (tb - ta, tc - tb)
+            else:
+                ta = pc()
+                img = cam.render(pose, eng.scene, r.owner)
+                tb = pc()
+                old = cam.finder.find_bodies(img, cam.depth)
+                tc = pc()
+                times[k, 5:7] = (tb - ta, tc - tb)
+        if new != old:
+            raise SystemExit(f"step {k}: the run blobs {new} differ from the image's {old}")
         t4 = pc()
-        r.camera.finder.find_bodies(img, r.camera.depth)
-        t5 = pc()
         b = r.body
         pack(Position2dData, position2d_body(stamp=stamp, px=b.odom_x, py=b.odom_y, pa=b.odom_a, vx=b.enc_v,
                                              va=b.enc_w, stall=b.stall))
-        t6 = pc()
-        times[k] = (t1 - t0, t3 - t2, t4 - t3, t5 - t4, t6 - t5)
+        t5 = pc()
+        times[k, [0, 1, 4]] = (t1 - t0, t3 - t2, t5 - t4)
         eng.command("r", cmds[k])
     eng.close()
-    for j, name in enumerate(names):
+    for j, name in enumerate(NAMES):
         out[name] = float(np.median(times[:, j])) * steps
+    # medians of the per-step sums: the two paths side by side
+    out["sample path"] = float(np.median(times[:, 2] + times[:, 3])) * steps
+    out["image path"] = float(np.median(times[:, 5] + times[:, 6])) * steps
     return out
 
 
@@ -137,8 +160,14 @@ def report(title: str, res: dict[str, float], sim_s: float) -> None:
     print(f"  step+sample, median step: {sim_s / res['step+sample median']:6.0f} x real time "
           f"({res['step+sample median'] / steps * 1e6:6.1f} us per step)")
     print("  breakdown (median per step):")
-    for k in ("physics", "rangers", "camera render", "blobfinder", "odometry msg"):
+    for k in NAMES[:5]:
         print(f"    {k:14s} {res[k] / steps * 1e6:6.1f} us/step  ({sim_s / res[k]:9.0f} x)")
+    new, old = res["sample path"], res["image path"]
+    print("  camera + blobfinder at the same poses, the same blobs (median per step):")
+    print(f"    sample path: camera runs + run blobs           {new / steps * 1e6:6.1f} us/step")
+    print(f"    image path: camera render + OpenCV blobfinder  {old / steps * 1e6:6.1f} us/step "
+          f"(render {res['camera render'] / steps * 1e6:.1f}, blobfinder {res['blobfinder'] / steps * 1e6:.1f})")
+    print(f"    image path / sample path                       {old / new:6.2f}")
 
 
 def main() -> None:

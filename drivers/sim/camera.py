@@ -35,7 +35,7 @@ _BLOBFINDER, _CAMERA = body_maker(BlobfinderData), body_maker(CameraData)
 
 
 class SimCamera:
-    """Renders the camera image of one robot and finds its blobs."""
+    """The camera of one robot: its blobs from the runs of its columns, its image when read."""
 
     def __init__(self, spec: CameraSpec, robot: str, *, skin_m: float = 0.0) -> None:
         self.spec = spec
@@ -101,7 +101,7 @@ class SimCamera:
         return img
 
     def runs(self, pose: np.ndarray, scene, owner: int) -> int:
-        """The image's runs from the world pose (see camera_runs), no image; fills self.depth.
+        """The image's runs from the world pose (camera_runs.column_runs), no image; fills self.depth.
 
         Returns the number of runs; the image, when read, is painted from them.
         """
@@ -134,9 +134,9 @@ class SimCamera:
 class CameraImages:
     """The camera device of one robot: its image every ``every`` steps, as CameraData bodies.
 
-    At the description's size the image is painted from the runs the blobfinder's camera
-    found this step (nothing is cast twice), on the steps that publish one only; at another size a camera of that size renders it anew,
-    on the steps that publish one only.
+    At the description's size the image is the one the blobfinder's camera saw this step,
+    painted from its runs (nothing is cast twice); at another size a camera of that size
+    renders it anew, on the steps that publish one only.
     """
 
     def __init__(self, spec: CameraSpec, robot: str, blob_camera: SimCamera, *, skin_m: float, rate_hz: float,

@@ -14,9 +14,12 @@ no image (rtv/Stage, libstage/model_blobfinder.cc, ModelBlobfinder::Update).
 Every figure equals what ``BlobFinder.find_bodies`` computes on the painted image with
 ``cv2.connectedComponentsWithStats``: area, bounding box, the centroid as OpenCV's sum over
 pixels / area in the coordinates of the class's bounding box, the same rounding, and the
-same order (largest first, then class, centroid column, then OpenCV's label order: labels
-in order of each component's first 2 x 2 block in raster order, OpenCV's block-based
-labelling). tests/drivers/test_camera_runs.py checks this on every built-in world.
+same order: largest first, then class, centroid column, then OpenCV's label order. Its
+default 8-way algorithm is Spaghetti (Bolelli et al. 2019; OpenCV's documentation of
+ConnectedComponentsAlgorithmsTypes, CCL_DEFAULT), which labels 2 x 2 blocks, so its labels
+are not in row-major order (as the documentation of connectedComponents notes) but in the
+order of each component's first block in raster order. tests/drivers/test_camera_runs.py
+checks all of it on every built-in world and on synthetic runs.
 """
 
 from __future__ import annotations
@@ -33,9 +36,10 @@ from ais.proto.codec import Body
 _BLOB = body_maker(Blob)
 
 MAX_CLASSES = 63  # class bits in one int64 lookup word
-# Runs in one column at most: the nearest face is one, each farther one adds at most two
-# (it fills gaps between nearer ones, leaving at most one more gap), the background one per
-# gap left plus the horizon's split; and never more than the column's rows.
+# Runs in one column at most: a face showing in g gaps between nearer faces is g runs and
+# closes all those gaps but the two at its ends, so F faces leave G gaps and at most
+# 2F + 1 - G face runs; the gaps are G background runs, one more where the horizon splits
+# one. At most 2F + 2, F <= MAX_HITS (and never more than the column's rows).
 RUNS_PER_COLUMN = 2 * MAX_HITS + 2
 # Rows of the runs table: first row, last row, colour 0xRRGGBB of each run.
 RUN_R0, RUN_R1, RUN_RGB = range(3)
@@ -66,7 +70,7 @@ def column_runs(pose, cam, cols, seg, rgb, n_total, self_owner, skin, zlim, h_im
     RUNS_PER_COLUMN)), top to bottom, rows RUN_R0..RUN_R1, colour RUN_RGB.
     """
     w_img = cols.shape[0]
-    # scratch made here: passing arrays costs more than allocating them
+    # scratch made here: the dispatcher unboxes each array argument (~65 ns), more than this costs
     hit_t = np.empty((w_img, MAX_HITS))
     hit_i = np.empty((w_img, MAX_HITS), np.int64)
     hit_k = np.empty((w_img, MAX_HITS))
