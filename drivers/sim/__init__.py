@@ -7,6 +7,7 @@ World definition
   floorplan       a bitmap floorplan (dark pixels) turned into wall segments, and its free space
   layout_builder  build_layout(world, seed): fixed parts as written, [random] drawn -> Layout
   placement       seeded placement of boxes and start poses, and its planar geometry
+  placement_kernels  numba kernels of that geometry, bit for bit the numpy code's arithmetic
   start_check     start poses a robot can stand on, checked with the robot's radius
   layout          Layout: one world's segments, colours, heights, starts and task after its seed
 

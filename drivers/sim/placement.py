@@ -1,8 +1,13 @@
 """Seeded placement of boxes and start poses, and the planar geometry it needs.
 
-Everything here is plain numpy on segment arrays ``(N, 4)`` of x1, y1, x2, y2 [m]. The
-placement is rejection sampling: draw, test the gaps against what is already placed, keep or
-redraw. All draws go through one ``np.random.Generator`` so a seed fixes the whole layout.
+The geometry works on segment arrays ``(N, 4)`` of x1, y1, x2, y2 [m]. The placement is
+rejection sampling: draw, test the gaps against what is already placed, keep or redraw. All
+draws go through one ``np.random.Generator`` so a seed fixes the whole layout.
+
+The tests run in the numba kernels of placement_kernels.py, one compiled loop per candidate
+(as numpy calls on tiny arrays they cost a reset up to seconds), with numpy's arithmetic
+operation by operation: the results, and so the layouts, are bit for bit those of the plain
+numpy code they replace (tests/drivers/test_sim_layout_golden.py).
 """
 
 from __future__ import annotations
@@ -11,6 +16,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ais.drivers.sim import placement_kernels as K
+
+_NEXT = np.array([1, 2, 3, 0])  # corner i's edge ends at corner _NEXT[i] (np.roll(p, -1, axis=0))
+
+
+def _segs(a) -> np.ndarray:
+    """a as a C-contiguous float64 (N, 4) table (no copy if it is one)."""
+    return np.ascontiguousarray(np.asarray(a, float).reshape(-1, 4))
+
+
+def _points(a) -> np.ndarray:
+    """a as a C-contiguous float64 (K, 2) table (no copy if it is one)."""
+    return np.ascontiguousarray(np.asarray(a, float).reshape(-1, 2))
 
 
 @dataclass(frozen=True)
@@ -34,79 +53,41 @@ class Box:
     def segments(self) -> np.ndarray:
         """(4, 4) edges of the box."""
         p = self.corners()
-        return np.hstack([p, np.roll(p, -1, axis=0)])
+        return np.hstack([p, p[_NEXT]])
 
 
 def point_segment_distance(points: np.ndarray, segs: np.ndarray) -> np.ndarray:
     """(K, N) distance from each of K points (K, 2) to each of N segments (N, 4)."""
-    points = np.asarray(points, float).reshape(-1, 2)
-    segs = np.asarray(segs, float).reshape(-1, 4)
-    a, b = segs[:, :2], segs[:, 2:]
-    ab = b - a  # (N, 2)
-    ap = points[:, None, :] - a[None, :, :]  # (K, N, 2)
-    den = np.einsum("ij,ij->i", ab, ab)
-    den = np.where(den > 0, den, 1.0)  # zero-length segment: t = 0, distance to its point
-    t = np.clip(np.einsum("knj,nj->kn", ap, ab) / den, 0.0, 1.0)
-    closest = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - closest, axis=2)
+    return K.point_segment_matrix(_points(points), _segs(segs))
 
 
 def segments_intersect(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(M, N) whether each segment of p (M, 4) properly crosses or touches each of q (N, 4)."""
-    p = np.asarray(p, float).reshape(-1, 4)
-    q = np.asarray(q, float).reshape(-1, 4)
-
-    def orient(ax, ay, bx, by, cx, cy):  # sign of the cross product (b - a) x (c - a)
-        return np.sign((bx - ax) * (cy - ay) - (by - ay) * (cx - ax))
-
-    p1x, p1y, p2x, p2y = (p[:, i][:, None] for i in range(4))
-    q1x, q1y, q2x, q2y = (q[:, i][None, :] for i in range(4))
-    d1 = orient(q1x, q1y, q2x, q2y, p1x, p1y)
-    d2 = orient(q1x, q1y, q2x, q2y, p2x, p2y)
-    d3 = orient(p1x, p1y, p2x, p2y, q1x, q1y)
-    d4 = orient(p1x, p1y, p2x, p2y, q2x, q2y)
     # Collinear touching cases come out as distance 0 in segment_distance anyway.
-    return (d1 * d2 <= 0) & (d3 * d4 <= 0) & ~((d1 == 0) & (d2 == 0) & (d3 == 0) & (d4 == 0))
+    return K.crossing_matrix(_segs(p), _segs(q))
 
 
 def segment_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(M, N) shortest distance between each segment of p (M, 4) and each of q (N, 4)."""
-    p = np.asarray(p, float).reshape(-1, 4)
-    q = np.asarray(q, float).reshape(-1, 4)
+    p, q = _segs(p), _segs(q)
     if len(p) == 0 or len(q) == 0:
         return np.full((len(p), len(q)), np.inf)
-    d = np.minimum.reduce([
-        point_segment_distance(p[:, :2], q),
-        point_segment_distance(p[:, 2:], q),
-        point_segment_distance(q[:, :2], p).T,
-        point_segment_distance(q[:, 2:], p).T,
-    ])
-    return np.where(segments_intersect(p, q), 0.0, d)
+    return K.segment_matrix(p, q)
 
 
 def inside_convex(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     """(K,) whether each point lies inside (or on) the counter-clockwise convex polygon (P, 2)."""
-    points = np.asarray(points, float).reshape(-1, 2)
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    cross = (b[:, 0] - a[:, 0])[None] * (points[:, 1:2] - a[:, 1][None]) - (b[:, 1] - a[:, 1])[
-        None
-    ] * (points[:, 0:1] - a[:, 0][None])
-    return np.all(cross >= -1e-12, axis=1)
+    return K.inside_many(_points(points), _points(poly))
 
 
-def _near(corners: np.ndarray, segs: np.ndarray, within: float) -> np.ndarray:
-    """The rows of segs whose bounding box lies within ``within`` of the corners' bounding box.
+def _near_sq(within: float) -> float:
+    """box_segment_gap's near_sq for ``within`` (-1: no segment is skipped).
 
-    The gap between bounding boxes never exceeds the gap between what they bound, so every
-    segment closer than ``within`` is kept (and some farther ones: harmless).
+    A segment is skipped when the gap between its bounding box and the box's is larger than
+    ``within``. That gap never exceeds the gap between what they bound, so every segment
+    closer than ``within`` is tested (and some farther ones: harmless).
     """
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
-    sx0, sx1 = np.minimum(segs[:, 0], segs[:, 2]), np.maximum(segs[:, 0], segs[:, 2])
-    sy0, sy1 = np.minimum(segs[:, 1], segs[:, 3]), np.maximum(segs[:, 1], segs[:, 3])
-    dx = np.maximum(0.0, np.maximum(sx0 - hi[0], lo[0] - sx1))
-    dy = np.maximum(0.0, np.maximum(sy0 - hi[1], lo[1] - sy1))
-    return segs[dx * dx + dy * dy <= within * within * (1.0 + 1e-9) + 1e-12]
+    return within * within * (1.0 + 1e-9) + 1e-12 if math.isfinite(within) else -1.0
 
 
 def box_gap(box: Box, segs: np.ndarray, boxes: list[Box], within: float = math.inf) -> float:
@@ -119,28 +100,30 @@ def box_gap(box: Box, segs: np.ndarray, boxes: list[Box], within: float = math.i
     element by element as before, so the answer is the same, at a fraction of the cost.
     """
     mine = box.corners()
-    if len(segs) and math.isfinite(within):
-        segs = _near(mine, np.asarray(segs, float).reshape(-1, 4), within)
-    gap = float(segment_distance(box.segments(), segs).min()) if len(segs) else math.inf
+    segs = _segs(segs)
+    gap = K.box_segment_gap(mine, segs, len(segs), _near_sq(within), -math.inf)
     if gap == 0.0:
         return 0.0
+    return 0.0 if _contained(box, mine, boxes, [b.corners() for b in boxes]) else gap
+
+
+def _contained(box: Box, mine: np.ndarray, boxes: list[Box], corners: list[np.ndarray]) -> bool:
+    """Whether the box (corners ``mine``) lies inside one of boxes or one of them inside it."""
     r = math.hypot(box.sx, box.sy) / 2.0
-    for other in boxes:
+    for other, theirs in zip(boxes, corners):
         if math.hypot(other.cx - box.cx, other.cy - box.cy) > r + math.hypot(other.sx, other.sy) / 2.0:
             continue  # bounding circles apart: neither can hold the other
         # One box wholly inside the other has no crossing edges but overlaps all the same.
-        if inside_convex(mine[:1], other.corners())[0] or inside_convex(other.corners()[:1], mine)[0]:
-            return 0.0
-    return gap
+        if K.inside_one(mine[0, 0], mine[0, 1], theirs) or K.inside_one(theirs[0, 0], theirs[0, 1], mine):
+            return True
+    return False
 
 
 def point_clearance(point: tuple[float, float], segs: np.ndarray, boxes: list[Box]) -> float:
     """[m] distance from a point to the nearest segment; 0 if it lies inside one of the boxes."""
-    if any(inside_convex(np.array([point]), b.corners())[0] for b in boxes):
-        return 0.0
-    if len(segs) == 0:
-        return math.inf
-    return float(point_segment_distance(np.array([point]), segs).min())
+    segs = _segs(segs)
+    corners = np.array([b.corners() for b in boxes]).reshape(-1, 4, 2)
+    return float(K.point_clearance(float(point[0]), float(point[1]), segs, len(segs), corners, len(corners)))
 
 
 RESTARTS = 100  # whole-layout redraws before giving up
@@ -217,12 +200,12 @@ def _uniform_point(rng: np.random.Generator, region, margin: float) -> tuple[flo
     return float(rng.uniform(x0 + margin, x1 - margin)), float(rng.uniform(y0 + margin, y1 - margin))
 
 
-def _box_in_region(box: Box, region, is_free) -> bool:
-    c = box.corners()
+def _box_in_region(box: Box, corners: np.ndarray, region, is_free) -> bool:
+    """Whether the box (corners ``corners``) lies in region, and is_free holds at its corners and centre."""
     x0, y0, x1, y1 = region
-    if not (np.all(c[:, 0] >= x0) and np.all(c[:, 0] <= x1) and np.all(c[:, 1] >= y0) and np.all(c[:, 1] <= y1)):
+    if not K.box_in_region(corners, float(x0), float(y0), float(x1), float(y1)):
         return False
-    return is_free is None or bool(np.all(is_free(np.vstack([c, [[box.cx, box.cy]]]))))
+    return is_free is None or bool(np.all(is_free(np.vstack([corners, [[box.cx, box.cy]]]))))
 
 
 # A body this wide (the Pioneer's 0.38 m plus margin) sweeps the straight path of a start.
@@ -231,21 +214,11 @@ _SWEEP_HALF_WIDTH_M = 0.25
 
 def first_hit(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> tuple[float, int]:
     """([m] distance, index into segs) of the first segment a ray from (x, y) along yaw meets; (max_m, -1) if none."""
-    segs = np.asarray(segs, float).reshape(-1, 4)
-    if len(segs) == 0:
+    segs = _segs(segs)
+    t, i = K.first_hit(float(x), float(y), math.cos(yaw), math.sin(yaw), segs, len(segs))
+    if i < 0:
         return max_m, -1
-    dx, dy = math.cos(yaw), math.sin(yaw)
-    ax, ay = segs[:, 0] - x, segs[:, 1] - y
-    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
-    den = dx * ey - dy * ex
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (ax * ey - ay * ex) / den
-        u = (ax * dy - ay * dx) / den
-    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
-    if not ok.any():
-        return max_m, -1
-    i = int(np.flatnonzero(ok)[np.argmin(t[ok])])
-    return float(min(max_m, t[i])), i
+    return float(min(max_m, t)), int(i)
 
 
 # A start "faces squarely" when the ray straight ahead meets a flat face within this angle of
@@ -257,10 +230,11 @@ SQUARE_DEG = 10.0
 def faces_squarely(pose: tuple[float, float, float], segs: np.ndarray, avoid: set[int] = frozenset()) -> bool:
     """Whether driving straight ahead from pose ends head-on against one face (not one in avoid)."""
     x, y, yaw = pose
+    segs = _segs(segs)
     t, i = first_hit(x, y, yaw, segs)
     if i < 0 or i in avoid:
         return False
-    seg = np.asarray(segs, float).reshape(-1, 4)[i]
+    seg = segs[i]
     ex, ey = seg[2] - seg[0], seg[3] - seg[1]
     cos_incidence = abs(math.cos(yaw) * ey - math.sin(yaw) * ex) / math.hypot(ex, ey)  # |heading . normal|
     if cos_incidence < math.cos(math.radians(SQUARE_DEG)):
@@ -275,20 +249,7 @@ def faces_squarely(pose: tuple[float, float, float], segs: np.ndarray, avoid: se
 
 def straight_path_end(x: float, y: float, yaw: float, segs: np.ndarray, max_m: float = 100.0) -> float:
     """[m] how far a point can go along yaw from (x, y) before it meets one of segs (max_m if none)."""
-    segs = np.asarray(segs, float).reshape(-1, 4)
-    if len(segs) == 0:
-        return max_m
-    dx, dy = math.cos(yaw), math.sin(yaw)
-    ax, ay = segs[:, 0] - x, segs[:, 1] - y
-    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
-    den = dx * ey - dy * ex  # cross(d, e): 0 for a segment parallel to the ray
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (ax * ey - ay * ex) / den  # distance along the ray
-        u = (ax * dy - ay * dx) / den  # position along the segment, 0..1
-    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
-    return float(min(max_m, t[ok].min())) if ok.any() else max_m
-
-
+    return first_hit(x, y, yaw, segs, max_m)[0]
 
 
 def reaches_straight(pose: tuple[float, float, float], segs: np.ndarray, target: tuple[float, float],
@@ -300,30 +261,68 @@ def reaches_straight(pose: tuple[float, float, float], segs: np.ndarray, target:
     the sweep's half-width of the centre line's free stretch.
     """
     x, y, yaw = pose
+    segs = _segs(segs)
     nx, ny = -math.sin(yaw), math.cos(yaw)
     free = min(straight_path_end(x + k * nx, y + k * ny, yaw, segs)
                for k in (-_SWEEP_HALF_WIDTH_M, 0.0, _SWEEP_HALF_WIDTH_M))
-    path = np.array([[x, y, x + free * math.cos(yaw), y + free * math.sin(yaw)]])
-    return float(point_segment_distance(np.array([target]), path)[0, 0]) <= reach_m + _SWEEP_HALF_WIDTH_M
+    ex, ey = x + free * math.cos(yaw), y + free * math.sin(yaw)
+    d = K.point_segment_distance_one(float(target[0]), float(target[1]), float(x), float(y), float(ex), float(ey))
+    return float(d) <= reach_m + _SWEEP_HALF_WIDTH_M
+
+
+class _Placing:
+    """What one draw has placed so far: every solid segment in one preallocated table (fixed
+    ones first, then each drawn box's four edges) with its top height, and every box with its
+    corners, so a candidate is tested with one kernel call and no array is built for it."""
+
+    def __init__(self, fixed_segs, fixed_tops, fixed_boxes: list[Box], more_boxes: int) -> None:
+        fixed = _segs(fixed_segs)
+        self.n = self.n_fixed = len(fixed)
+        self.segs = np.empty((self.n + 4 * more_boxes, 4))
+        self.segs[:self.n] = fixed
+        self.tops = [np.asarray(fixed_tops if fixed_tops is not None else np.full(self.n, np.inf), float)]
+        self.boxes = list(fixed_boxes)
+        self.corner_list = [b.corners() for b in self.boxes]
+        self.corners = np.empty((len(self.boxes) + more_boxes, 4, 2))
+        for k, c in enumerate(self.corner_list):
+            self.corners[k] = c
+
+    def add(self, box: Box, corners: np.ndarray, top: float) -> None:
+        """Place a box: its edges (as Box.segments) with top height ``top``, and its corners."""
+        self.segs[self.n:self.n + 4, :2] = corners
+        self.segs[self.n:self.n + 4, 2:] = corners[_NEXT]
+        self.n += 4
+        self.tops.append(np.full(4, top))
+        self.corners[len(self.boxes)] = corners
+        self.boxes.append(box)
+        self.corner_list.append(corners)
+
+    def box_fits(self, box: Box, corners: np.ndarray, c: float) -> bool:
+        """``box_gap(box, segments, boxes, within=c) >= c``, the kernel's way: the containment
+        test (Python's hypot) only for a box whose edges are clear."""
+        gap = K.box_segment_gap(corners, self.segs, self.n, _near_sq(c), c)
+        if gap < c:
+            return False
+        # gap >= c: box_gap's answer is 0 if the box is contained (below c only if c > 0), else gap.
+        return not (c > 0 and _contained(box, corners, self.boxes, self.corner_list))
+
+    def clearance(self, x: float, y: float) -> float:
+        """point_clearance((x, y), segments, boxes)."""
+        return float(K.point_clearance(x, y, self.segs, self.n, self.corners, len(self.boxes)))
 
 
 def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is_free, fixed_tops=None) -> Placed | None:
+    # The generator's calls (which, in what order, with what arguments) are those of the
+    # numpy code this replaces: any change there moves every seeded layout.
     c = spec.clearance_m
-    boxes = list(fixed_boxes)
-    segs = [np.asarray(fixed_segs, float).reshape(-1, 4)]
-    tops = [np.asarray(fixed_tops if fixed_tops is not None else np.full(len(segs[0]), np.inf), float)]
     obstacles: list[tuple[Box, int, float]] = []
 
-    def all_segs() -> np.ndarray:
-        return np.vstack(segs)
-
-    def start_ok(box: Box) -> bool:  # keep fixed starts clear of what is drawn
-        return all(
-            point_clearance((x, y), box.segments(), [box]) >= spec.start_clearance_m
-            for x, y, _ in fixed_starts
-        )
+    def start_ok(corners: np.ndarray) -> bool:  # keep fixed starts clear of what is drawn
+        return all(float(K.point_box_clearance(float(x), float(y), corners)) >= spec.start_clearance_m
+                   for x, y, _ in fixed_starts)
 
     n_obst = int(rng.integers(spec.obstacle_count[0], spec.obstacle_count[1] + 1))
+    placing = _Placing(fixed_segs, fixed_tops, fixed_boxes, n_obst + 1)
     lo, hi = spec.obstacle_size_m
     for _ in range(n_obst):
         for _ in range(spec.max_tries):
@@ -331,16 +330,15 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             yaw = float(rng.uniform(*spec.obstacle_yaw_rad))
             cx, cy = _uniform_point(rng, spec.region, 0.0)
             box = Box(cx, cy, sx, sy, yaw)
-            if not _box_in_region(box, spec.region, is_free):
+            corners = box.corners()
+            if not _box_in_region(box, corners, spec.region, is_free):
                 continue
-            if box_gap(box, all_segs(), boxes, within=c) < c or not start_ok(box):
+            if not placing.box_fits(box, corners, c) or not start_ok(corners):
                 continue
             color = int(spec.obstacle_colors[int(rng.integers(len(spec.obstacle_colors)))])
             height = float(rng.uniform(*spec.obstacle_height_m))
             obstacles.append((box, color, height))
-            boxes.append(box)
-            segs.append(box.segments())
-            tops.append(np.full(4, height))
+            placing.add(box, corners, height)
             break
         else:
             return None
@@ -351,30 +349,35 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             cx, cy = _uniform_point(rng, spec.region, 0.0)
             yaw = float(rng.uniform(0.0, math.pi / 2))
             cand = Box(cx, cy, spec.block_size_m[0], spec.block_size_m[1], yaw)
-            if not _box_in_region(cand, spec.region, is_free):
+            corners = cand.corners()
+            if not _box_in_region(cand, corners, spec.region, is_free):
                 continue
-            if box_gap(cand, all_segs(), boxes, within=c) < c or not start_ok(cand):
+            if not placing.box_fits(cand, corners, c) or not start_ok(corners):
                 continue
             if any(math.hypot(x - cx, y - cy) < spec.min_start_block_m for x, y, _ in fixed_starts):
                 continue
             block = cand
-            boxes.append(cand)
-            segs.append(cand.segments())
-            tops.append(np.zeros(4))  # the block hides nothing behind it from the test below
+            placing.add(cand, corners, 0.0)  # the block hides nothing behind it from the test below
             break
         else:
             return None
 
     starts: list[tuple[float, float, float]] = []
     region = spec.start_region or spec.region
-    all_tops = np.concatenate(tops)
+    all_tops = np.concatenate(placing.tops)
+    n = placing.n
+    segs = placing.segs[:n]
+    if len(all_tops) != n:  # the kernel below reads one top per segment
+        raise ValueError(f"fixed_tops holds {len(placing.tops[0])} heights for {placing.n_fixed} fixed segments")
+    drawn_block = block is not None and spec.block_size_m is not None
+    block_edges = set(range(n - 4, n)) if drawn_block else set()
     for _ in range(spec.start_count):
         for _ in range(spec.max_tries):
             x, y = _uniform_point(rng, region, spec.start_clearance_m)
             yaw = float(rng.uniform(*spec.start_yaw_rad))
             if is_free is not None and not bool(is_free(np.array([[x, y]]))[0]):
                 continue
-            if point_clearance((x, y), all_segs(), boxes) < spec.start_clearance_m:
+            if placing.clearance(x, y) < spec.start_clearance_m:
                 continue
             if block is not None and math.hypot(x - block.cx, y - block.cy) < spec.min_start_block_m:
                 continue
@@ -384,20 +387,15 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
             if spec.start_must_turn:
                 # Ahead of the start, a face met squarely (never the block): driving straight
                 # ends against it, so every way to the goal begins with a turn.
-                segs_now = all_segs()
-                block_edges = set(range(len(segs_now) - 4, len(segs_now))) if (
-                    block is not None and spec.block_size_m is not None) else set()
-                if not faces_squarely((x, y, yaw), segs_now, block_edges):
+                if not faces_squarely((x, y, yaw), segs, block_edges):
                     continue
-            if block is not None and spec.block_size_m is not None:
+            if drawn_block:
                 target = (block.cx, block.cy)
-                if spec.start_must_turn and reaches_straight((x, y, yaw), all_segs(), target, spec.block_reach_m):
+                if spec.start_must_turn and reaches_straight((x, y, yaw), segs, target, spec.block_reach_m):
                     continue
-                if spec.start_hidden_above_m > 0:
-                    sight = np.array([[x, y, block.cx, block.cy]])
-                    crossed = segments_intersect(sight, all_segs())[0] & (all_tops > spec.start_hidden_above_m)
-                    if not crossed.any():
-                        continue
+                if spec.start_hidden_above_m > 0 and not K.crossed_above(
+                        x, y, block.cx, block.cy, segs, n, all_tops, float(spec.start_hidden_above_m)):
+                    continue
             starts.append((x, y, yaw))
             break
         else:

@@ -76,10 +76,10 @@ def layout_digest(layout: Layout) -> str:
     return h.hexdigest()
 
 
-def digests(world: str) -> dict[str, str]:
+def digests(world: str, seeds: range = SEEDS) -> dict[str, str]:
     """Seed (as text) -> digest of the built-in world's layout."""
     w = load_world(world)
-    return {str(s): layout_digest(build_layout(w, s)) for s in SEEDS}
+    return {str(s): layout_digest(build_layout(w, s)) for s in seeds}
 
 
 def _golden() -> dict[str, dict[str, str]]:
@@ -91,12 +91,20 @@ def test_every_world_has_digests() -> None:
     assert sorted(_golden()) == sorted(builtin_worlds())
 
 
-@pytest.mark.parametrize("world", sorted(builtin_worlds()))
-def test_layouts_unchanged(world: str) -> None:
+CHUNK = 5  # seeds per test: the densest worlds (C1, C2) take seconds for 25
+
+
+@pytest.mark.parametrize("world,first", [pytest.param(w, s, id=f"{w}-seeds{s}-{s + CHUNK - 1}")
+                                         for w in sorted(builtin_worlds()) for s in SEEDS[::CHUNK]])
+def test_layouts_unchanged(world: str, first: int) -> None:
     want = _golden()[world]
-    got = digests(world)
-    changed = [s for s in want if got.get(s) != want[s]]
+    got = digests(world, range(first, first + CHUNK))
+    changed = [s for s in got if got[s] != want[s]]
     assert not changed, f"{world}: layouts of seeds {', '.join(changed)} changed"
+
+
+def test_every_seed_is_tested() -> None:
+    assert [str(s) for s in SEEDS] == sorted(_golden()["W4"], key=int) and len(SEEDS) % CHUNK == 0
 
 
 def test_digest_sees_one_bit() -> None:
