@@ -13,6 +13,7 @@ numpy code they replace (tests/drivers/test_sim_layout_golden.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,10 +105,10 @@ def box_gap(box: Box, segs: np.ndarray, boxes: list[Box], within: float = math.i
     gap = K.box_segment_gap(mine, segs, len(segs), _near_sq(within), -math.inf)
     if gap == 0.0:
         return 0.0
-    return 0.0 if _contained(box, mine, boxes, [b.corners() for b in boxes]) else gap
+    return 0.0 if _contained(box, mine, boxes, (b.corners() for b in boxes)) else gap
 
 
-def _contained(box: Box, mine: np.ndarray, boxes: list[Box], corners: list[np.ndarray]) -> bool:
+def _contained(box: Box, mine: np.ndarray, boxes: list[Box], corners: Iterable[np.ndarray]) -> bool:
     """Whether the box (corners ``mine``) lies inside one of boxes or one of them inside it."""
     r = math.hypot(box.sx, box.sy) / 2.0
     for other, theirs in zip(boxes, corners):

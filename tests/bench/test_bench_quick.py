@@ -49,6 +49,9 @@ PY = sys.executable
 SCRIPTS = [
     Script("perf/evolve.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True),
     Script("perf/trials.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True),
+    # The side by side (--against) runs it once more per side, here both on this interpreter.
+    Script("perf/reset.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True,
+           then=(("perf/reset.py", "--quick", "--against", PY),)),
     Script("analysis/replay_network.py", slow=False),
     Script("analysis/protocol_summary.py", ("--help",), slow=False),
     Script("analysis/transfer_mechanism.py", slow=False),
