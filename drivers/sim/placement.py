@@ -327,7 +327,7 @@ def _draw_once(spec, rng, fixed_segs, fixed_boxes, fixed_block, fixed_starts, is
     lo, hi = spec.obstacle_size_m
     for _ in range(n_obst):
         for _ in range(spec.max_tries):
-            sx, sy = (float(v) for v in rng.uniform(lo, hi, size=2))
+            sx, sy = rng.uniform(lo, hi, size=2).tolist()  # Python floats, as float() of each
             yaw = float(rng.uniform(*spec.obstacle_yaw_rad))
             cx, cy = _uniform_point(rng, spec.region, 0.0)
             box = Box(cx, cy, sx, sy, yaw)
