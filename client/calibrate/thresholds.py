@@ -6,7 +6,7 @@ error is a grid search with a stated objective, on worlds and seeds no experimen
 - every candidate (tau1, tau2) [m], tau2 < tau1, runs ``runs`` idiotypic trials in each
   calibration world (C1, C2 by default), with seeds derived under the name
   "calibrate-transfer", never an experiment's (each seed's layout is built once, and every
-  candidate runs on it: a seeded placement in a cluttered world costs seconds);
+  candidate runs on it: a seeded placement in a cluttered world costs 0.1 s or more);
 - a candidate is admissible when at least ``min_completion`` of its trials complete;
 - among the admissible, the one with the fewest physical contacts per trial wins (ties: the
   shorter median time). Physical contacts, not collision antigens: the antigens are defined by

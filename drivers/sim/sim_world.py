@@ -41,8 +41,8 @@ class SimWorld(WorldDriver):
 
     def _layout_for(self, seed: int) -> Layout:
         """The layout of ``seed``: a pure function of the file and the seed, so the last one
-        is kept (an experiment's pair runs two trials in one scenario; a seeded placement
-        costs up to 0.4 s). Its arrays are read-only, so no engine can change the kept copy."""
+        is kept (an experiment's pair runs two trials in one scenario; a seeded placement in
+        a cluttered world costs tens of milliseconds, bench/perf/reset.py). Its arrays are read-only, so no engine can change the kept copy."""
         if self._layout is not None and self._layout[0] == seed:
             return self._layout[1]
         layout = build_layout(self.world, seed)
