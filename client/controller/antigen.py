@@ -12,6 +12,7 @@ from __future__ import annotations
 from enum import IntEnum
 
 import math
+from operator import itemgetter
 
 import numpy as np
 
@@ -30,43 +31,102 @@ class Antigen(IntEnum):
     COLLISION_REAR = 7
     COLLISION_LEFT = 8
 
+    # The properties read the plain int value: they run several times a control step.
     @property
     def index(self) -> int:
         """Column of the paratope matrix and antigen field of the gene file (0-7)."""
-        return int(self) - 1
+        return self._value_ - 1
 
     @property
     def is_collision(self) -> bool:
         """Antigens 6-8."""
-        return self >= Antigen.COLLISION_RIGHT
+        return self._value_ >= 6
 
     @property
     def is_obstacle(self) -> bool:
         """Antigens 3-5."""
-        return Antigen.OBSTACLE_RIGHT <= self <= Antigen.OBSTACLE_LEFT
+        return 3 <= self._value_ <= 5
 
     @property
     def danger(self) -> int:
         """0 free (1, 2), 1 obstacle (3-5), 2 collision (6-8): the priority order."""
-        return 2 if self.is_collision else 1 if self.is_obstacle else 0
+        return _DANGER[self._value_]
 
+
+_DANGER = (0, 0, 0, 1, 1, 1, 2, 2, 2)  # by antigen value
+_COLLISION = (Antigen.COLLISION_RIGHT, Antigen.COLLISION_REAR, Antigen.COLLISION_LEFT)  # by side
+_OBSTACLE = (Antigen.OBSTACLE_RIGHT, Antigen.OBSTACLE_REAR, Antigen.OBSTACLE_LEFT)
 
 SIDES = ("right", "rear", "left")
 
 
-def closest_reading(readings: np.ndarray, spec: DistanceSpec) -> tuple[int, float]:
-    """Index and value of the closest reading among the grouped sensors (the first of equals,
-    in group order; a NaN, no reading, is never the closest)."""
-    r = np.asarray(readings, dtype=float)
-    if r.ndim != 1 or r.size < spec.count_needed:
-        raise ValueError(
-            f"distance readings: need at least {spec.count_needed} values for groups"
-            f" right={spec.right} rear={spec.rear} left={spec.left}, got shape {r.shape}"
-        )
-    # Plain Python: on 8 or 16 readings a numpy pipeline costs 4x this loop (once a step).
-    values = r.tolist()
-    order = spec.right + spec.rear + spec.left
-    most = spec.closest == "max"
+class AntigenCoder:
+    """``closest_reading`` and ``encode_antigen`` for one DistanceSpec, with what the spec fixes
+    (the group order, each index's side, the thresholds) worked out once instead of every step."""
+
+    def __init__(self, spec: DistanceSpec) -> None:
+        self.spec = spec
+        groups = (spec.right, spec.rear, spec.left)
+        self._order = tuple(spec.right + spec.rear + spec.left)
+        pick = itemgetter(*self._order)
+        self._pick = pick if len(self._order) > 1 else (lambda values: (pick(values),))
+        self._side = {}
+        for side, group in enumerate(groups):
+            for i in group:
+                self._side.setdefault(i, side)  # the first group that holds it, as side_of
+        self._most = spec.closest == "max"
+        self._count_needed = spec.count_needed
+        self._collision = spec.collision_threshold
+        self._obstacle = spec.obstacle_threshold
+
+    def _values(self, readings: np.ndarray) -> list[float]:
+        r = np.asarray(readings, dtype=float)
+        if r.ndim != 1 or r.size < self._count_needed:
+            spec = self.spec
+            raise ValueError(
+                f"distance readings: need at least {spec.count_needed} values for groups"
+                f" right={spec.right} rear={spec.rear} left={spec.left}, got shape {r.shape}"
+            )
+        return r.tolist()
+
+    def _closest(self, values: list[float]) -> tuple[int, float]:
+        picked = self._pick(values)
+        # min and max keep the first of equals, and index finds that first one. A NaN is never
+        # chosen over a number, except as the first item: then the loop that skips NaNs decides.
+        best = max(picked) if self._most else min(picked)
+        if best != best:
+            return _closest_loop(values, self._order, self._most)
+        return self._order[picked.index(best)], best
+
+    def closest(self, readings: np.ndarray) -> tuple[int, float]:
+        """``closest_reading(readings, spec)``."""
+        return self._closest(self._values(readings))
+
+    def encode(self, readings: np.ndarray, *, target_seen: bool) -> Antigen:
+        """``encode_antigen(readings, spec, target_seen=...)``."""
+        index, value = self._closest(self._values(readings))
+        side = self._side[index]
+        if (value >= self._collision) if self._most else (value <= self._collision):
+            return _COLLISION[side]
+        if (value >= self._obstacle) if self._most else (value <= self._obstacle):
+            return _OBSTACLE[side]
+        return Antigen.TARGET_SEEN if target_seen else Antigen.TARGET_UNSEEN
+
+
+_CODERS: dict[int, AntigenCoder] = {}
+
+
+def antigen_coder(spec: DistanceSpec) -> AntigenCoder:
+    """The coder of ``spec``, kept while the spec is the same object (specs are frozen)."""
+    coder = _CODERS.get(id(spec))
+    if coder is None or coder.spec is not spec:
+        if len(_CODERS) >= 64:  # profiles made by the hundred (calibration): keep the recent ones
+            _CODERS.clear()
+        coder = _CODERS[id(spec)] = AntigenCoder(spec)
+    return coder
+
+
+def _closest_loop(values: list[float], order: tuple[int, ...], most: bool) -> tuple[int, float]:
     none = -math.inf if most else math.inf
     best_i, best = order[0], none
     for i in order:
@@ -78,6 +138,12 @@ def closest_reading(readings: np.ndarray, spec: DistanceSpec) -> tuple[int, floa
     return best_i, float(best)
 
 
+def closest_reading(readings: np.ndarray, spec: DistanceSpec) -> tuple[int, float]:
+    """Index and value of the closest reading among the grouped sensors (the first of equals,
+    in group order; a NaN, no reading, is never the closest)."""
+    return antigen_coder(spec).closest(readings)
+
+
 def side_of(index: int, spec: DistanceSpec) -> int:
     """0 right, 1 rear, 2 left for a sensor index in one of the groups."""
     for side, group in enumerate((spec.right, spec.rear, spec.left)):
@@ -86,16 +152,6 @@ def side_of(index: int, spec: DistanceSpec) -> int:
     raise ValueError(f"sensor index {index} is in none of the groups right/rear/left")
 
 
-def _passes(value: float, threshold: float, closest: str) -> bool:
-    return value >= threshold if closest == "max" else value <= threshold
-
-
 def encode_antigen(readings: np.ndarray, spec: DistanceSpec, *, target_seen: bool) -> Antigen:
     """Table 1's antigen for one set of distance readings and the blobfinder's verdict."""
-    index, value = closest_reading(readings, spec)
-    side = side_of(index, spec)
-    if _passes(value, spec.collision_threshold, spec.closest):
-        return Antigen(Antigen.COLLISION_RIGHT + side)
-    if _passes(value, spec.obstacle_threshold, spec.closest):
-        return Antigen(Antigen.OBSTACLE_RIGHT + side)
-    return Antigen.TARGET_SEEN if target_seen else Antigen.TARGET_UNSEEN
+    return antigen_coder(spec).encode(readings, target_seen=target_seen)

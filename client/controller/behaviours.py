@@ -67,6 +67,9 @@ class BehaviourRunner:
         self._left_in_segment = 0
         self._mode = "straight"  # "straight", "left" or "right" for types 1 and 2
         self.periods = 0
+        # A gene commands at most three wheel states; each is made on first use and then
+        # returned again (Wheels is frozen), not rebuilt every period.
+        self._wheels: dict[str, Wheels] = {}
 
     @property
     def mode(self) -> str:
@@ -84,31 +87,44 @@ class BehaviourRunner:
             self._mode = "right" if self._rng.random() < g.Rf / 100.0 else "left"
         self._left_in_segment = self._segment_periods
 
-    def step(self, blob: BlobInfo) -> Wheels:
-        """Wheel speeds [psi/s] for one control period."""
+    def _make(self, state: str) -> Wheels:
+        """The wheel speeds of one of the gene's states ('straight', 'left', 'right', 'fixed')."""
         g = self.gene
         s = float(g.S)
-        self.periods += 1
-        if g.T in (1, 2):
-            if self._left_in_segment <= 0:
-                self._draw_segment()
-            self._left_in_segment -= 1
-            if self._mode == "straight":
-                return Wheels(s, s)
-            if self._mode == "right":
-                return _turn(s, g.Ra if g.T == 2 else g.A, RIGHT)
+        if state == "straight":
+            return Wheels(s, s)
+        if state == "right":
+            return _turn(s, g.Ra if g.T == 2 else g.A, RIGHT)
+        if state == "left":
             return _turn(s, g.A, LEFT)
         if g.T == 3:
             return _turn(s, g.A, g.D)
         if g.T == 4:
             return Wheels(-s, s) if g.D == LEFT else Wheels(s, -s)
-        if g.T == 5:
-            cut = -s * (1.0 - g.A / 100.0)
-            return Wheels(-s, cut) if g.D == LEFT else Wheels(cut, -s)
+        cut = -s * (1.0 - g.A / 100.0)  # type 5
+        return Wheels(-s, cut) if g.D == LEFT else Wheels(cut, -s)
+
+    def _state(self, state: str) -> Wheels:
+        w = self._wheels.get(state)
+        if w is None:
+            w = self._wheels[state] = self._make(state)
+        return w
+
+    def step(self, blob: BlobInfo) -> Wheels:
+        """Wheel speeds [psi/s] for one control period."""
+        t = self.gene.T
+        self.periods += 1
+        if t == 1 or t == 2:
+            if self._left_in_segment <= 0:
+                self._draw_segment()
+            self._left_in_segment -= 1
+            return self._state(self._mode)
+        if t == 3 or t == 4 or t == 5:
+            return self._state("fixed")
         # type 6: steer towards the largest target blob
         if not blob.seen or blob.direction == Direction.CENTRE:
-            return Wheels(s, s)
-        return _turn(s, g.A, LEFT if blob.direction == Direction.LEFT else RIGHT)
+            return self._state("straight")
+        return self._state("left" if blob.direction == Direction.LEFT else "right")
 
 
 def to_velocity(
@@ -134,6 +150,33 @@ def to_velocity(
     if max_yaw_rate_radps is not None:
         w = min(max(w, -max_yaw_rate_radps), max_yaw_rate_radps)
     return v, w
+
+
+class VelocityMap:
+    """``to_velocity`` for one robot, its constant factors multiplied once: ``vmap(wheels)``
+    equals ``to_velocity(wheels, transfer, ...)`` to the last bit (the same operations in the
+    same order: psi r_p and zeta psi r_e are the first products there too)."""
+
+    def __init__(self, transfer: TransferSpec, *, wheel_radius_m: float, max_speed_mps: float | None = None,
+                 max_yaw_rate_radps: float | None = None) -> None:
+        psi = transfer.psi_rad
+        self._kv = psi * wheel_radius_m
+        self._kw = transfer.zeta * psi * transfer.epuck_wheel_radius_m
+        self._axle = transfer.epuck_axle_m
+        self._v_cap = max_speed_mps
+        self._w_cap = max_yaw_rate_radps
+
+    def __call__(self, wheels: Wheels) -> tuple[float, float]:
+        """(v [m/s], w [rad/s]) for these wheel speeds, clamped as ``to_velocity`` clamps."""
+        v = self._kv * (wheels.right + wheels.left) / 2.0
+        w = self._kw * (wheels.right - wheels.left) / self._axle
+        cap = self._v_cap
+        if cap is not None:
+            v = min(max(v, -cap), cap)
+        cap = self._w_cap
+        if cap is not None:
+            w = min(max(w, -cap), cap)
+        return v, w
 
 
 def turning_wheels(gene: Gene) -> list[Wheels]:

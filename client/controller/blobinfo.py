@@ -36,19 +36,23 @@ class BlobInfo:
     @staticmethod
     def unseen() -> "BlobInfo":
         """No target blob."""
-        return BlobInfo(seen=False)
+        return _UNSEEN
+
+
+_UNSEEN = BlobInfo(seen=False)  # frozen, so one instance serves every period without a blob
 
 
 def get_blob_info(blobs: Sequence[Any], width: int, height: int, target_color: int, spec: BlobSpec) -> BlobInfo:
     """The largest blob of ``target_color`` (0xRRGGBB) and its direction; blobs need color, area, x."""
     if width <= 0 or height <= 0:
-        return BlobInfo.unseen()
+        return _UNSEEN
     best = None
+    target, min_area = int(target_color), spec.min_area_px
     for b in blobs:
-        if int(b.color) == int(target_color) and b.area >= spec.min_area_px and (best is None or b.area > best.area):
+        if int(b.color) == target and b.area >= min_area and (best is None or b.area > best.area):
             best = b
     if best is None:
-        return BlobInfo.unseen()
+        return _UNSEEN
     centre = (width - 1) / 2.0
     offset = (float(best.x) - centre) / max(centre, 1e-9)
     # A band frac of the image wide around the centre is |offset| <= frac (offset is in half-widths).

@@ -25,8 +25,8 @@ from typing import Literal
 
 import numpy as np
 
-from ais.client.controller.antigen import Antigen, encode_antigen
-from ais.client.controller.behaviours import BehaviourRunner, Wheels, to_velocity
+from ais.client.controller.antigen import Antigen, antigen_coder, encode_antigen
+from ais.client.controller.behaviours import BehaviourRunner, VelocityMap, Wheels
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.network import ImmuneNetwork, Selection
 from ais.client.controller.params import ControllerParams
@@ -102,6 +102,11 @@ class MainModule:
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
         self._caps = _caps(params, limits)
+        # The profile and limits are fixed from here on: Table 1's coding and equations (7) and
+        # (8) for this robot, with what they fix worked out once.
+        self._coder = antigen_coder(profile.distance)
+        self._velocity = VelocityMap(profile.transfer, wheel_radius_m=limits.wheel_radius_m,
+                                     max_speed_mps=self._caps[0], max_yaw_rate_radps=self._caps[1])
 
     # -- statistics ------------------------------------------------------------------------
     @property
@@ -170,10 +175,12 @@ class MainModule:
 
     def step(self, perc: Perception) -> tuple[float, float]:
         """One control period: returns the set-point (v [m/s], w [rad/s])."""
-        antigen = encode_antigen(perc.readings, self.profile.distance, target_seen=perc.blob.seen)
+        blob = perc.blob
+        antigen = self._coder.encode(perc.readings, target_seen=blob.seen)
         self.antigen = antigen
         self.antigen_counts[antigen.index] += 1
-        onset = antigen.is_collision and not (self._last_antigen is not None and self._last_antigen.is_collision)
+        last = self._last_antigen
+        onset = antigen.is_collision and not (last is not None and last.is_collision)
         if onset:
             self.collision_onsets += 1
         self._last_antigen = antigen
@@ -190,15 +197,9 @@ class MainModule:
         assert run is not None
         run.periods += 1
         run.stalled += int(perc.stall)
-        wheels = run.runner.step(perc.blob)
+        wheels = run.runner.step(blob)
         self.last_wheels = wheels
-        return to_velocity(
-            wheels,
-            self.profile.transfer,
-            wheel_radius_m=self.limits.wheel_radius_m,
-            max_speed_mps=self._caps[0],
-            max_yaw_rate_radps=self._caps[1],
-        )
+        return self._velocity(wheels)
 
     def finish(self, perc: Perception, *, goal: bool) -> None:
         """Score the behaviour in control when the trial ends (goal reached or time out)."""

@@ -18,6 +18,7 @@ The RL-only controller chooses l and never touches N.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,114 @@ def _argmax(values: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0]) if best.size == 1 else int(rng.choice(best))
 
 
+def _argmax_list(values: list[float], rng: np.random.Generator) -> int:
+    """``_argmax`` of float64 values as a list, with the same result and the same draws."""
+    total = sum(values)
+    if total != total:  # a NaN (or inf - inf): numpy's max propagates it, Python's does not
+        return _argmax(np.array(values, dtype=float), rng)
+    threshold = max(values) - 1e-12
+    best = [i for i, v in enumerate(values) if v >= threshold]
+    return best[0] if len(best) == 1 else int(rng.choice(np.array(best, dtype=np.intp)))
+
+
+def _row_sum(a: list[float]) -> float:
+    """What numpy's float64 ``sum`` gives for one contiguous row: 0.0 plus its pairwise sum.
+
+    numpy adds a row's pairwise sum to the identity 0.0 (so -0.0 sums to 0.0). Below 8 values
+    the pairwise sum is sequential; up to 128 it keeps 8 accumulators (r[k] over a[k], a[k + 8],
+    ...), combines them as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)) and adds the rest
+    in order; above 128 it splits at a multiple of 8 near the middle (numpy/_core/src/umath/
+    loops_utils.h.src, ``pairwise_sum``). The order matters to the last bit.
+    """
+    if len(a) == 8:  # one column per antigen: the only length the controller sums
+        return 0.0 + (((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])))
+    return 0.0 + _pairwise(a, 0, len(a))
+
+
+def _pairwise(a: list[float], lo: int, n: int) -> float:
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    if n <= 128:
+        r = a[lo:lo + 8]
+        end = lo + n - n % 8
+        for i in range(lo + 8, end, 8):
+            for k in range(8):
+                r[k] += a[i + k]
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for i in range(end, lo + n):
+            res += a[i]
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(a, lo, n2) + _pairwise(a, lo + n2, n - n2)
+
+
+def _ones_by_row(i_mat: np.ndarray) -> list[list[int]] | None:
+    """Per row i, the columns j with I_ij = 1; None unless every other entry is 0."""
+    rows = i_mat.tolist()
+    out = [[j for j, v in enumerate(row) if v == 1.0] for row in rows]
+    if any(v != 1.0 and v != 0.0 for row in rows for v in row):
+        return None
+    return out
+
+
+def _sparse_row_sum(values: list[float], cols: list[int], width: int) -> float:
+    """``_row_sum`` of a row of ``width`` that is zero but for ``values`` at ``cols``.
+
+    A zero leaf of the pairwise sum changes nothing but the sign of a zero, and the leading
+    0.0 makes a zero +0.0 either way; so one value sums to 0.0 + x and two to 0.0 + (x + y)
+    wherever they stand (x + y is y + x). From three on the positions matter: the whole row.
+    """
+    k = len(values)
+    if k == 0:
+        return 0.0
+    if k == 1:
+        return 0.0 + values[0]
+    if k == 2:
+        return 0.0 + (values[0] + values[1])
+    row = [0.0] * width
+    for j, v in zip(cols, values):
+        row[j] = v
+    return _row_sum(row)
+
+
+def _terms(p: list[list[float]], n: list[list[float]], cols: list[list[int]], l: int, phi: float, total: float,
+           k1: float, k2: float) -> tuple[list[float], list[float]]:
+    """Equations (2) and (3) as ``stimulation`` and ``suppression`` compute them, on lists.
+
+    C_ij is (phi N_ij) / total as ``concentrations`` computes it. Each row's terms are numpy's,
+    in numpy's order: ((1 - P_ij) I_lj) C_ij C_lj and ((P_lj I_ij) C_ij) C_lj, summed as numpy
+    sums a row. Only the terms with I = 1 are computed (x * 1.0 is x): the others are zeros
+    when P and C are finite, which the caller checks (an inf times 0 would be NaN).
+    """
+    width = len(p[0])
+    p_l, cols_l = p[l], cols[l]
+    c_l = [phi * x / total for x in n[l]]
+    alpha, delta = [], []
+    for p_i, n_i, cols_i in zip(p, n, cols):
+        a = [((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j] for j in cols_l]
+        d = [(p_l[j] * (phi * n_i[j] / total)) * c_l[j] for j in cols_i]
+        alpha.append(k1 * _sparse_row_sum(a, cols_l, width))
+        delta.append(k2 * _sparse_row_sum(d, cols_i, width))
+    return alpha, delta
+
+
+def _finite(rows: list[list[float]]) -> bool:
+    """No inf or NaN in any row (a sum of finite values that overflows also says no)."""
+    return math.isfinite(sum(map(sum, rows)))
+
+
+def _floor_zero(values: list[float]) -> list[float] | None:
+    """``np.maximum(values, 0.0)`` where it is plain: no zero (numpy picks the sign of a zero
+    result) and no NaN; None otherwise."""
+    if all(v > 0.0 or v < 0.0 for v in values):
+        return [v if v > 0.0 else 0.0 for v in values]
+    return None
+
+
 class ImmuneNetwork:
     """P, I, N and the selection rule; ``idiotypic=False`` is the RL-only controller."""
 
@@ -102,6 +211,7 @@ class ImmuneNetwork:
         self.N = np.full_like(self.P, params.n0)
         self.selections = 0
         self.differences = 0
+        self._cols_of: tuple[list[list[float]], list[list[int]] | None] | None = None  # I as lists, its columns
 
     @property
     def n(self) -> int:
@@ -120,16 +230,36 @@ class ImmuneNetwork:
 
     def antigenic(self, m: int) -> int:
         """The set with the highest P_im."""
+        if self.P.dtype == np.float64:
+            return _argmax_list(self.P[:, m].tolist(), self._rng)
         return _argmax(self.P[:, m], self._rng)
+
+    def _idiotope_columns(self) -> list[list[int]] | None:
+        """``_ones_by_row(self.I)``, worked out again only when I has changed."""
+        rows = self.I.tolist()
+        if self._cols_of is None or self._cols_of[0] != rows:
+            self._cols_of = (rows, _ones_by_row(self.I))
+        return self._cols_of[1]
 
     def select(self, m: int) -> Selection:
         """Choose the behaviour for antigen column m (and, if idiotypic, update N)."""
         if not 0 <= m < self.P.shape[1]:
             raise ValueError(f"antigen column {m} outside 0..{self.P.shape[1] - 1}")
-        l = self.antigenic(m)
+        p = self.P.tolist() if self.P.dtype == np.float64 else None
+        # antigenic(m), from the rows already read
+        l = _argmax_list([row[m] for row in p], self._rng) if p is not None else self.antigenic(m)
         self.selections += 1
         if not self.idiotypic:
             return Selection(m=m, antigenic=l, chosen=l)
+        sel = self._select_lists(m, l, p) if p is not None else None
+        if sel is None:
+            sel = self._select_arrays(m, l)
+        if sel.idiotypic_difference:
+            self.differences += 1
+        return sel
+
+    def _select_arrays(self, m: int, l: int) -> Selection:
+        """Equations (2)-(6) on the arrays: the reference for ``_select_lists``."""
         pr = self.params
         c_now = self.c
         alpha = stimulation(self.P, self.I, c_now, l, pr.k1)
@@ -142,11 +272,47 @@ class ImmuneNetwork:
         # stood before it (the pseudo code's block 9 before block 10).
         c_sel = c_new if pr.select_after_update else c_now
         chosen = _argmax(c_sel[:, m], self._rng)
-        sel = Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_sel[:, m].copy(),
-                        stimulation=np.asarray(alpha, dtype=float).copy(), suppression=np.asarray(delta, dtype=float).copy())
-        if sel.idiotypic_difference:
-            self.differences += 1
-        return sel
+        return Selection(m=m, antigenic=l, chosen=chosen, p2=p2, concentration=c_sel[:, m].copy(),
+                         stimulation=np.asarray(alpha, dtype=float).copy(),
+                         suppression=np.asarray(delta, dtype=float).copy())
+
+    def _select_lists(self, m: int, l: int, p: list[list[float]]) -> Selection | None:
+        """``_select_arrays`` on Python floats, the same to the last bit (on a 5 x 8 matrix
+        numpy costs a microsecond an operation, Python a few hundredths); ``p`` is P as lists.
+        None where it cannot promise that: N not float64 or not P's shape, I not 0/1, no
+        clones left, an inf or NaN in P or C. The caller then uses the arrays."""
+        shape = self.P.shape
+        if self.N.dtype != np.float64 or self.I.shape != shape or self.N.shape != shape:
+            return None
+        cols = self._idiotope_columns()
+        if cols is None or not _finite(p):
+            return None
+        pr = self.params
+        phi = pr.phi
+        total = float(self.N.sum())  # as ``concentrations`` sums it
+        n = self.N.tolist()
+        # C is finite if its extremes are: x -> (phi x) / total is monotone for total > 0
+        if not (math.isfinite(total) and total > 0.0 and math.isfinite(phi * max(map(max, n)) / total)
+                and math.isfinite(phi * min(map(min, n)) / total)):
+            return None
+        alpha, delta = _terms(p, n, cols, l, phi, total, pr.k1, pr.k2)
+        p2 = [(row[m] + a) - d for row, a, d in zip(p, alpha, delta)]
+        keep, b = 1.0 - pr.k3, pr.b
+        n_new = [b * q + row[m] * keep for q, row in zip(p2, n)]
+        if pr.floor_n:
+            floored = _floor_zero(n_new)
+            self.N[:, m] = floored if floored is not None else np.maximum(np.array(n_new), 0.0)
+        else:
+            self.N[:, m] = n_new
+        if pr.select_after_update:
+            total = float(self.N.sum())
+            c_sel = [0.0] * len(p) if total <= 0.0 else [phi * x / total for x in self.N[:, m].tolist()]
+        else:
+            c_sel = [phi * row[m] / total for row in n]
+        chosen = _argmax_list(c_sel, self._rng)
+        arrays = np.array((p2, c_sel, alpha, delta))  # one allocation; each field is a row of it
+        return Selection(m=m, antigenic=l, chosen=chosen, p2=arrays[0], concentration=arrays[1],
+                         stimulation=arrays[2], suppression=arrays[3])
 
     def reinforce(self, i: int, m: int, delta: float) -> float:
         """RL update after a behaviour: P_im += delta, kept in [p_min, p_max] if clip_p; the new P_im."""

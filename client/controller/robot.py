@@ -29,6 +29,24 @@ class Perception:
     yaw: float  # [rad]
     stall: bool
 
+    @classmethod
+    def _of(cls, time_s: float, readings: np.ndarray, blob: BlobInfo, x: float, y: float, yaw: float,
+            stall: bool) -> "Perception":
+        """The same object as ``Perception(...)``, made at a third of its cost (once a control
+        period): a frozen dataclass's __init__ sets each field through object.__setattr__, this
+        fills the instance's __dict__ directly. Every field must be given (there is no default
+        and no __post_init__ to run)."""
+        obj = object.__new__(cls)
+        d = obj.__dict__
+        d["time_s"] = time_s
+        d["readings"] = readings
+        d["blob"] = blob
+        d["x"] = x
+        d["y"] = y
+        d["yaw"] = yaw
+        d["stall"] = stall
+        return obj
+
 
 @dataclass(frozen=True)
 class DriveLimits:
@@ -84,22 +102,15 @@ class RobotModule:
         bf = self.blobfinder
         if bf is None:
             return BlobInfo.unseen()
-        return get_blob_info(
-            list(bf.blobs), int(bf.width or 0), int(bf.height or 0), self.target_color, self.profile.blobfinder
-        )
+        # get_blob_info only iterates over the blobs: no copy of the proxy's list
+        return get_blob_info(bf.blobs, int(bf.width or 0), int(bf.height or 0), self.target_color,
+                             self.profile.blobfinder)
 
     def read(self, time_s: float) -> Perception:
         """ReadSensors() and GetBlobInfo() for this control period."""
         p = self.position
-        return Perception(
-            time_s=float(time_s),
-            readings=self.readings(),
-            blob=self.blob(),
-            x=float(p.x),
-            y=float(p.y),
-            yaw=float(p.yaw),
-            stall=bool(p.stall),
-        )
+        return Perception._of(float(time_s), self.readings(), self.blob(), float(p.x), float(p.y), float(p.yaw),
+                              bool(p.stall))
 
     def set_speed(self, v: float, w: float) -> None:
         """Send a velocity set-point [m/s, rad/s]."""
