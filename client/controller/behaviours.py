@@ -104,27 +104,33 @@ class BehaviourRunner:
         cut = -s * (1.0 - g.A / 100.0)  # type 5
         return Wheels(-s, cut) if g.D == LEFT else Wheels(cut, -s)
 
-    def _state(self, state: str) -> Wheels:
+    def wheels_of(self, state: str) -> Wheels:
+        """The wheel speeds [psi/s] of one of the gene's states (what ``advance`` returns)."""
         w = self._wheels.get(state)
         if w is None:
             w = self._wheels[state] = self._make(state)
         return w
 
-    def step(self, blob: BlobInfo) -> Wheels:
-        """Wheel speeds [psi/s] for one control period."""
+    def advance(self, blob: BlobInfo) -> str:
+        """One control period: the gene's state for it, 'straight', 'left', 'right' (types 1,
+        2 and 6) or 'fixed' (types 3-5); ``step`` is ``wheels_of(advance(blob))``."""
         t = self.gene.T
         self.periods += 1
         if t == 1 or t == 2:
             if self._left_in_segment <= 0:
                 self._draw_segment()
             self._left_in_segment -= 1
-            return self._state(self._mode)
+            return self._mode
         if t == 3 or t == 4 or t == 5:
-            return self._state("fixed")
+            return "fixed"
         # type 6: steer towards the largest target blob
         if not blob.seen or blob.direction == Direction.CENTRE:
-            return self._state("straight")
-        return self._state("left" if blob.direction == Direction.LEFT else "right")
+            return "straight"
+        return "left" if blob.direction == Direction.LEFT else "right"
+
+    def step(self, blob: BlobInfo) -> Wheels:
+        """Wheel speeds [psi/s] for one control period."""
+        return self.wheels_of(self.advance(blob))
 
 
 def to_velocity(

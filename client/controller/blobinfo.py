@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
+from ais.client.controller.frozen import filled
 from ais.client.controller.profile import BlobSpec
 
 
@@ -63,9 +64,5 @@ def get_blob_info(blobs: Sequence[Any], width: int, height: int, target_color: i
         direction = Direction.RIGHT
     else:
         direction = Direction.CENTRE
-    return BlobInfo(
-        seen=True,
-        direction=direction,
-        area_frac=float(best.area) / float(width * height),
-        offset=max(-1.0, min(1.0, offset)),
-    )
+    return filled(BlobInfo, {"seen": True, "direction": direction, "area_frac": float(best.area) / float(width * height),
+                             "offset": max(-1.0, min(1.0, offset))})

@@ -20,13 +20,14 @@ wheel size and hence with the robot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from ais.client.controller.antigen import Antigen, antigen_coder, encode_antigen
 from ais.client.controller.behaviours import BehaviourRunner, VelocityMap, Wheels
+from ais.client.controller.frozen import filled
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.network import ImmuneNetwork, Selection
 from ais.client.controller.params import ControllerParams
@@ -63,9 +64,11 @@ class _Running:
     x0: float
     y0: float
     area0: float
+    danger: int  # the antigen's
     periods: int = 0
     stalled: int = 0
     collisions: int = 0
+    outputs: dict[str, tuple[Wheels, tuple[float, float]]] = field(default_factory=dict)  # by runner state
 
 
 class MainModule:
@@ -92,19 +95,21 @@ class MainModule:
         self.network = ImmuneNetwork(genes, params.network, idiotypic=kind == "idiotypic", rng=rng)
         self._segment_periods = max(1, round(params.behaviour.turn_segment_s / params.period_s))
         self._running: _Running | None = None
-        self._last_antigen: Antigen | None = None
+        self._last_collision = False  # the last period's antigen was a collision
         self.antigen: Antigen | None = None
         # Collisions as the paper counts them in simulation: "each time any of the antigens 6, 7
         # or 8 are presented", i.e. every selection made for one (docs/fidelity.md, section 5).
         self.collisions = 0
         self.collision_onsets = 0  # a collision antigen after a period without one
-        self.antigen_counts = np.zeros(8, dtype=int)  # periods per antigen
+        self._antigen_counts = [0] * 8  # periods per antigen (a list: counted every period)
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
         self._caps = _caps(params, limits)
         # The profile and limits are fixed from here on: Table 1's coding and equations (7) and
         # (8) for this robot, with what they fix worked out once.
         self._coder = antigen_coder(profile.distance)
+        bp = params.behaviour
+        self._min_s, self._max_s, self._danger_ends = bp.min_s, bp.max_s, bp.danger_ends
         self._velocity = VelocityMap(profile.transfer, wheel_radius_m=limits.wheel_radius_m,
                                      max_speed_mps=self._caps[0], max_yaw_rate_radps=self._caps[1])
 
@@ -120,33 +125,37 @@ class MainModule:
         return self.network.difference_rate
 
     @property
+    def antigen_counts(self) -> np.ndarray:
+        """Control periods per antigen so far, ``(8,)`` ints by column (antigen - 1); a copy."""
+        return np.array(self._antigen_counts, dtype=int)
+
+    @property
     def running(self) -> Selection | None:
         """The selection now in control."""
         return self._running.selection if self._running else None
 
     # -- the loop --------------------------------------------------------------------------
     def _ends(self, run: _Running, antigen: Antigen, t: float) -> bool:
-        bp = self.params.behaviour
         age = t - run.t0 + 1e-9
-        if age >= bp.max_s:
+        if age >= self._max_s:
             return True
-        if bp.danger_ends and antigen.danger > run.antigen.danger:
+        if self._danger_ends and antigen.danger > run.danger:
             return True
-        return antigen != run.antigen and age >= bp.min_s
+        return antigen != run.antigen and age >= self._min_s
 
     def _score(self, run: _Running, perc: Perception, antigen: Antigen, goal: bool) -> None:
-        out = Outcome(
-            start=run.antigen,
-            end=antigen,
-            duration_s=perc.time_s - run.t0,
-            displacement_m=math.hypot(perc.x - run.x0, perc.y - run.y0),
-            periods=run.periods,
-            stalled_periods=run.stalled,
-            new_collisions=run.collisions,
-            area_start=run.area0,
-            area_end=perc.blob.area_frac,
-            goal_reached=goal,
-        )
+        out = filled(Outcome, {  # Outcome(...), without the frozen dataclass's __setattr__
+            "start": run.antigen,
+            "end": antigen,
+            "duration_s": perc.time_s - run.t0,
+            "displacement_m": math.hypot(perc.x - run.x0, perc.y - run.y0),
+            "periods": run.periods,
+            "stalled_periods": run.stalled,
+            "new_collisions": run.collisions,
+            "area_start": run.area0,
+            "area_end": perc.blob.area_frac,
+            "goal_reached": goal,
+        })
         r = reward(
             out,
             self.params.reward,
@@ -171,6 +180,7 @@ class MainModule:
             x0=perc.x,
             y0=perc.y,
             area0=perc.blob.area_frac,
+            danger=antigen.danger,
         )
 
     def step(self, perc: Perception) -> tuple[float, float]:
@@ -178,12 +188,12 @@ class MainModule:
         blob = perc.blob
         antigen = self._coder.encode(perc.readings, target_seen=blob.seen)
         self.antigen = antigen
-        self.antigen_counts[antigen.index] += 1
-        last = self._last_antigen
-        onset = antigen.is_collision and not (last is not None and last.is_collision)
+        self._antigen_counts[antigen.index] += 1
+        collision = antigen.is_collision
+        onset = collision and not self._last_collision
         if onset:
             self.collision_onsets += 1
-        self._last_antigen = antigen
+        self._last_collision = collision
         run = self._running
         if run is not None:
             if onset:
@@ -197,9 +207,14 @@ class MainModule:
         assert run is not None
         run.periods += 1
         run.stalled += int(perc.stall)
-        wheels = run.runner.step(blob)
-        self.last_wheels = wheels
-        return self._velocity(wheels)
+        # runner.step(blob), and (v, w) by equations (7) and (8): each made once per state
+        state = run.runner.advance(blob)
+        out = run.outputs.get(state)
+        if out is None:
+            wheels = run.runner.wheels_of(state)
+            out = run.outputs[state] = (wheels, self._velocity(wheels))
+        self.last_wheels = out[0]
+        return out[1]
 
     def finish(self, perc: Perception, *, goal: bool) -> None:
         """Score the behaviour in control when the trial ends (goal reached or time out)."""

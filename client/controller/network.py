@@ -20,9 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import reduce
+from itertools import chain
+from operator import add
 
 import numpy as np
 
+from ais.client.controller.frozen import filled
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.params import NetworkParams
 
@@ -78,6 +82,9 @@ def suppression(p: np.ndarray, i_mat: np.ndarray, c: np.ndarray, l: int, k2: flo
     return k2 * (p[l] * i_mat * c * c[l]).sum(axis=1)
 
 
+_F64 = np.dtype(np.float64)  # the native float64 (an array of another byte order is another dtype)
+
+
 def _argmax(values: np.ndarray, rng: np.random.Generator) -> int:
     """Index of the maximum; ties broken by the seeded generator, not by position."""
     best = np.flatnonzero(values >= values.max() - 1e-12)
@@ -86,12 +93,15 @@ def _argmax(values: np.ndarray, rng: np.random.Generator) -> int:
 
 def _argmax_list(values: list[float], rng: np.random.Generator) -> int:
     """``_argmax`` of float64 values as a list, with the same result and the same draws."""
-    total = sum(values)
-    if total != total:  # a NaN (or inf - inf): numpy's max propagates it, Python's does not
+    total = sum(values)  # only to see a NaN (or inf - inf): numpy's max propagates it, Python's does not
+    if total != total:
         return _argmax(np.array(values, dtype=float), rng)
-    threshold = max(values) - 1e-12
+    top = max(values)
+    threshold = top - 1e-12
+    if len(values) == 1 or sorted(values)[-2] < threshold:  # one maximum (the usual case)
+        return values.index(top)
     best = [i for i, v in enumerate(values) if v >= threshold]
-    return best[0] if len(best) == 1 else int(rng.choice(np.array(best, dtype=np.intp)))
+    return int(rng.choice(np.array(best, dtype=np.intp)))
 
 
 def _row_sum(a: list[float]) -> float:
@@ -165,23 +175,73 @@ def _terms(p: list[list[float]], n: list[list[float]], cols: list[list[int]], l:
     C_ij is (phi N_ij) / total as ``concentrations`` computes it. Each row's terms are numpy's,
     in numpy's order: ((1 - P_ij) I_lj) C_ij C_lj and ((P_lj I_ij) C_ij) C_lj, summed as numpy
     sums a row. Only the terms with I = 1 are computed (x * 1.0 is x): the others are zeros
-    when P and C are finite, which the caller checks (an inf times 0 would be NaN).
+    when P and C are finite, which the caller checks (an inf times 0 would be NaN). One or two
+    terms sum as ``_sparse_row_sum`` sums them, written out (most rows have no more).
     """
     width = len(p[0])
     p_l, cols_l = p[l], cols[l]
     c_l = [phi * x / total for x in n[l]]
-    alpha, delta = [], []
-    for p_i, n_i, cols_i in zip(p, n, cols):
-        a = [((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j] for j in cols_l]
-        d = [(p_l[j] * (phi * n_i[j] / total)) * c_l[j] for j in cols_i]
-        alpha.append(k1 * _sparse_row_sum(a, cols_l, width))
-        delta.append(k2 * _sparse_row_sum(d, cols_i, width))
+    k_l = len(cols_l)
+    if k_l == 0:  # l holds no idiotope: every term of eq. (2) is zero
+        alpha = [k1 * 0.0] * len(p)
+    elif k_l == 1:
+        j = cols_l[0]
+        alpha = [k1 * (0.0 + ((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j]) for p_i, n_i in zip(p, n)]
+    elif k_l == 2:
+        j, jj = cols_l
+        alpha = [k1 * (0.0 + (((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j]
+                              + ((1.0 - p_i[jj]) * (phi * n_i[jj] / total)) * c_l[jj])) for p_i, n_i in zip(p, n)]
+    else:
+        alpha = [k1 * _sparse_row_sum([((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j] for j in cols_l], cols_l,
+                                      width) for p_i, n_i in zip(p, n)]
+    delta = []
+    for n_i, cols_i in zip(n, cols):
+        k = len(cols_i)
+        if k == 0:
+            delta.append(k2 * 0.0)
+        elif k == 1:
+            j = cols_i[0]
+            delta.append(k2 * (0.0 + (p_l[j] * (phi * n_i[j] / total)) * c_l[j]))
+        elif k == 2:
+            j, jj = cols_i
+            delta.append(k2 * (0.0 + ((p_l[j] * (phi * n_i[j] / total)) * c_l[j]
+                                      + (p_l[jj] * (phi * n_i[jj] / total)) * c_l[jj])))
+        else:
+            delta.append(k2 * _sparse_row_sum([(p_l[j] * (phi * n_i[j] / total)) * c_l[j] for j in cols_i], cols_i,
+                                              width))
     return alpha, delta
 
 
 def _finite(rows: list[list[float]]) -> bool:
     """No inf or NaN in any row (a sum of finite values that overflows also says no)."""
     return math.isfinite(sum(map(sum, rows)))
+
+
+def _accumulators(n: list[list[float]]) -> list[float]:
+    """The 8 accumulators of numpy's pairwise sum of a C-ordered (rows, 8) float64 matrix with
+    rows <= 16 (at most 128 values, one block): accumulator k adds values k, k + 8, ... in
+    turn, which are column k's, row after row (numpy/_core/src/umath/loops_utils.h.src)."""
+    r = n[0]
+    for row in n[1:]:
+        r = list(map(add, r, row))
+    return list(r)
+
+
+def _total(r: list[float]) -> float:
+    """``float(N.sum())`` from its 8 accumulators, combined as numpy combines them."""
+    return 0.0 + (((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])))
+
+
+def _finite_concentrations(n: list[list[float]], phi: float, total: float, nonneg: bool) -> bool:
+    """Every (phi N_ij) / total finite, for a finite total > 0 (so every N_ij is finite).
+
+    Clone counts that are not negative (the floor of eq. 5 keeps them so) are at most 2 total
+    whatever the rounding of the sum, so (phi N_ij) / total <= (2 phi total) / total and 2 phi
+    total finite is enough. Otherwise x -> (phi x) / total is monotone: the extremes.
+    """
+    if nonneg:
+        return math.isfinite(2.0 * phi * total)
+    return math.isfinite(phi * min(map(min, n)) / total) and math.isfinite(phi * max(map(max, n)) / total)
 
 
 def _floor_zero(values: list[float]) -> list[float] | None:
@@ -211,7 +271,9 @@ class ImmuneNetwork:
         self.N = np.full_like(self.P, params.n0)
         self.selections = 0
         self.differences = 0
-        self._cols_of: tuple[list[list[float]], list[list[int]] | None] | None = None  # I as lists, its columns
+        self._cols_of: tuple[bytes, list[list[int]] | None] | None = None  # I's bytes, its columns
+        # N as the last selection left it (lists), its sum's accumulators, no count negative
+        self._left: tuple[list[list[float]], list[float] | None, bool] | None = None
 
     @property
     def n(self) -> int:
@@ -230,22 +292,22 @@ class ImmuneNetwork:
 
     def antigenic(self, m: int) -> int:
         """The set with the highest P_im."""
-        if self.P.dtype == np.float64:
+        if self.P.dtype is _F64:
             return _argmax_list(self.P[:, m].tolist(), self._rng)
         return _argmax(self.P[:, m], self._rng)
 
     def _idiotope_columns(self) -> list[list[int]] | None:
         """``_ones_by_row(self.I)``, worked out again only when I has changed."""
-        rows = self.I.tolist()
-        if self._cols_of is None or self._cols_of[0] != rows:
-            self._cols_of = (rows, _ones_by_row(self.I))
+        key = self.I.tobytes()  # I is fixed, but a test or a tool may set it: check it is the same
+        if self._cols_of is None or self._cols_of[0] != key:
+            self._cols_of = (key, _ones_by_row(self.I))
         return self._cols_of[1]
 
     def select(self, m: int) -> Selection:
         """Choose the behaviour for antigen column m (and, if idiotypic, update N)."""
         if not 0 <= m < self.P.shape[1]:
             raise ValueError(f"antigen column {m} outside 0..{self.P.shape[1] - 1}")
-        p = self.P.tolist() if self.P.dtype == np.float64 else None
+        p = self.P.tolist() if self.P.dtype is _F64 else None
         # antigenic(m), from the rows already read
         l = _argmax_list([row[m] for row in p], self._rng) if p is not None else self.antigenic(m)
         self.selections += 1
@@ -282,18 +344,27 @@ class ImmuneNetwork:
         None where it cannot promise that: N not float64 or not P's shape, I not 0/1, no
         clones left, an inf or NaN in P or C. The caller then uses the arrays."""
         shape = self.P.shape
-        if self.N.dtype != np.float64 or self.I.shape != shape or self.N.shape != shape:
+        N = self.N
+        if N.dtype is not _F64 or self.I.shape != shape or N.shape != shape:
             return None
         cols = self._idiotope_columns()
         if cols is None or not _finite(p):
             return None
         pr = self.params
         phi = pr.phi
-        total = float(self.N.sum())  # as ``concentrations`` sums it
-        n = self.N.tolist()
-        # C is finite if its extremes are: x -> (phi x) / total is monotone for total > 0
-        if not (math.isfinite(total) and total > 0.0 and math.isfinite(phi * max(map(max, n)) / total)
-                and math.isfinite(phi * min(map(min, n)) / total)):
+        n = N.tolist()
+        # float(N.sum()) as ``concentrations`` sums it. For one block of 8 columns in C order
+        # it is the accumulators' (only column m's changes here), which are kept with N's
+        # other facts until the next selection, unless N was changed in between.
+        left = self._left
+        if left is not None and left[0] == n:
+            _, acc, nonneg = left
+        else:
+            acc = _accumulators(n) if shape[1] == 8 and shape[0] <= 16 and N.flags.c_contiguous else None
+            nonneg = min(map(min, n)) >= 0.0
+        total = _total(acc) if acc is not None else float(N.sum())
+        if not (math.isfinite(total) and total > 0.0 and _finite_concentrations(n, phi, total, nonneg)):
+            self._left = None
             return None
         alpha, delta = _terms(p, n, cols, l, phi, total, pr.k1, pr.k2)
         p2 = [(row[m] + a) - d for row, a, d in zip(p, alpha, delta)]
@@ -301,18 +372,28 @@ class ImmuneNetwork:
         n_new = [b * q + row[m] * keep for q, row in zip(p2, n)]
         if pr.floor_n:
             floored = _floor_zero(n_new)
-            self.N[:, m] = floored if floored is not None else np.maximum(np.array(n_new), 0.0)
+            if floored is None:
+                N[:, m] = np.maximum(np.array(n_new), 0.0)
+                n_new = N[:, m].tolist()
+            else:
+                N[:, m] = n_new = floored
         else:
-            self.N[:, m] = n_new
+            N[:, m] = n_new
+        if acc is not None:
+            acc[m] = reduce(add, n_new)
         if pr.select_after_update:
-            total = float(self.N.sum())
-            c_sel = [0.0] * len(p) if total <= 0.0 else [phi * x / total for x in self.N[:, m].tolist()]
+            total = _total(acc) if acc is not None else float(N.sum())
+            c_sel = [0.0] * len(p) if total <= 0.0 else [phi * x / total for x in n_new]
         else:
             c_sel = [phi * row[m] / total for row in n]
+        for row, x in zip(n, n_new):  # n is now N as this selection leaves it
+            row[m] = x
+        self._left = (n, acc, nonneg and min(n_new) >= 0.0)
         chosen = _argmax_list(c_sel, self._rng)
-        arrays = np.array((p2, c_sel, alpha, delta))  # one allocation; each field is a row of it
-        return Selection(m=m, antigenic=l, chosen=chosen, p2=arrays[0], concentration=arrays[1],
-                         stimulation=arrays[2], suppression=arrays[3])
+        # one array, each field a row of it; fromiter unboxes floats faster than array
+        arrays = np.fromiter(chain(p2, c_sel, alpha, delta), np.float64, 4 * len(p2)).reshape(4, len(p2))
+        return filled(Selection, {"m": m, "antigenic": l, "chosen": chosen, "p2": arrays[0], "concentration": arrays[1],
+                                  "stimulation": arrays[2], "suppression": arrays[3]})
 
     def reinforce(self, i: int, m: int, delta: float) -> float:
         """RL update after a behaviour: P_im += delta, kept in [p_min, p_max] if clip_p; the new P_im."""

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ais.client.controller.blobinfo import BlobInfo, get_blob_info
+from ais.client.controller.frozen import filled
 from ais.client.controller.profile import RobotProfile
 
 
@@ -28,24 +29,6 @@ class Perception:
     y: float
     yaw: float  # [rad]
     stall: bool
-
-    @classmethod
-    def _of(cls, time_s: float, readings: np.ndarray, blob: BlobInfo, x: float, y: float, yaw: float,
-            stall: bool) -> "Perception":
-        """The same object as ``Perception(...)``, made at a third of its cost (once a control
-        period): a frozen dataclass's __init__ sets each field through object.__setattr__, this
-        fills the instance's __dict__ directly. Every field must be given (there is no default
-        and no __post_init__ to run)."""
-        obj = object.__new__(cls)
-        d = obj.__dict__
-        d["time_s"] = time_s
-        d["readings"] = readings
-        d["blob"] = blob
-        d["x"] = x
-        d["y"] = y
-        d["yaw"] = yaw
-        d["stall"] = stall
-        return obj
 
 
 @dataclass(frozen=True)
@@ -109,8 +92,9 @@ class RobotModule:
     def read(self, time_s: float) -> Perception:
         """ReadSensors() and GetBlobInfo() for this control period."""
         p = self.position
-        return Perception._of(float(time_s), self.readings(), self.blob(), float(p.x), float(p.y), float(p.yaw),
-                              bool(p.stall))
+        # Perception(...) without the frozen dataclass's per-field __setattr__ (every period)
+        return filled(Perception, {"time_s": float(time_s), "readings": self.readings(), "blob": self.blob(),
+                                   "x": float(p.x), "y": float(p.y), "yaw": float(p.yaw), "stall": bool(p.stall)})
 
     def set_speed(self, v: float, w: float) -> None:
         """Send a velocity set-point [m/s, rad/s]."""

@@ -70,7 +70,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 def test_selection_equals_the_numpy_equations_bit_for_bit(seed: int) -> None:
     rng = np.random.default_rng(seed)
     for _ in range(8):
-        rows = int(rng.choice([1, 2, 3, 5, 5, 9]))
+        rows = int(rng.choice([1, 2, 3, 5, 5, 9, 16, 17]))  # 17 x 8: more than one block of numpy's sum
         pr = _random_params(rng) if seed else NetworkParams()
         P = rng.uniform(-0.3, 1.3, size=(rows, 8)) * (rng.random((rows, 8)) < 0.9)
         if rows > 1 and rng.random() < 0.5:
@@ -78,7 +78,9 @@ def test_selection_equals_the_numpy_equations_bit_for_bit(seed: int) -> None:
         net = ImmuneNetwork(_seq(rows), pr, rng=np.random.default_rng(seed + 100))
         net.P, net.I = P.copy(), idiotope(P)
         net.N = rng.uniform(0, 2000, size=(rows, 8))
-        ref_n, ref_rng = net.N.copy(), np.random.default_rng(seed + 100)
+        if rng.random() < 0.2:
+            net.N = np.asfortranarray(net.N)  # numpy sums it in another order
+        ref_n, ref_rng = net.N.copy(order="K"), np.random.default_rng(seed + 100)
         for _ in range(60):
             m = int(rng.integers(8))
             sel = net.select(m)
@@ -89,6 +91,9 @@ def test_selection_equals_the_numpy_equations_bit_for_bit(seed: int) -> None:
                 assert _same_bits(got, want)
             i, j = int(rng.integers(rows)), int(rng.integers(8))
             net.reinforce(i, j, float(rng.normal(0, 0.1)))
+            if rng.random() < 0.1:  # N changed from outside between two selections
+                i, j = int(rng.integers(rows)), int(rng.integers(8))
+                net.N[i, j] = ref_n[i, j] = float(rng.choice([0.0, -5.0, rng.uniform(0, 3000)]))
         assert net.selections == 60
         assert net._rng.bit_generator.state == ref_rng.bit_generator.state
 
