@@ -70,10 +70,13 @@ class AntigenCoder:
         self._order = tuple(spec.right + spec.rear + spec.left)
         pick = itemgetter(*self._order)
         self._pick = pick if len(self._order) > 1 else (lambda values: (pick(values),))
-        self._side = {}
-        for side, group in enumerate(groups):
+        side: dict[int, int] = {}
+        for k, group in enumerate(groups):
             for i in group:
-                self._side.setdefault(i, side)  # the first group that holds it, as side_of
+                side.setdefault(i, k)  # the first group that holds it, as side_of
+        # by position in the group order: the antigen of a collision or an obstacle there
+        self._collision_at = tuple(_COLLISION[side[i]] for i in self._order)
+        self._obstacle_at = tuple(_OBSTACLE[side[i]] for i in self._order)
         self._most = spec.closest == "max"
         self._count_needed = spec.count_needed
         self._collision = spec.collision_threshold
@@ -82,34 +85,60 @@ class AntigenCoder:
     def _values(self, readings: np.ndarray) -> list[float]:
         r = np.asarray(readings, dtype=float)
         if r.ndim != 1 or r.size < self._count_needed:
-            spec = self.spec
-            raise ValueError(
-                f"distance readings: need at least {spec.count_needed} values for groups"
-                f" right={spec.right} rear={spec.rear} left={spec.left}, got shape {r.shape}"
-            )
+            self._refuse(r)
         return r.tolist()
 
+    def _refuse(self, r: np.ndarray) -> None:
+        spec = self.spec
+        raise ValueError(
+            f"distance readings: need at least {spec.count_needed} values for groups"
+            f" right={spec.right} rear={spec.rear} left={spec.left}, got shape {r.shape}"
+        )
+
     def _closest(self, values: list[float]) -> tuple[int, float]:
+        """(position in the group order, value) of the closest reading."""
         picked = self._pick(values)
         # min and max keep the first of equals, and index finds that first one. A NaN is never
         # chosen over a number, except as the first item: then the loop that skips NaNs decides.
         best = max(picked) if self._most else min(picked)
         if best != best:
-            return _closest_loop(values, self._order, self._most)
-        return self._order[picked.index(best)], best
+            index, best = _closest_loop(values, self._order, self._most)
+            return self._order.index(index), best
+        return picked.index(best), best
 
     def closest(self, readings: np.ndarray) -> tuple[int, float]:
         """``closest_reading(readings, spec)``."""
-        return self._closest(self._values(readings))
+        k, value = self._closest(self._values(readings))
+        return self._order[k], value
 
     def encode(self, readings: np.ndarray, *, target_seen: bool) -> Antigen:
         """``encode_antigen(readings, spec, target_seen=...)``."""
-        index, value = self._closest(self._values(readings))
-        side = self._side[index]
-        if (value >= self._collision) if self._most else (value <= self._collision):
-            return _COLLISION[side]
-        if (value >= self._obstacle) if self._most else (value <= self._obstacle):
-            return _OBSTACLE[side]
+        # _closest(_values(readings)), written out: this runs every control period
+        r = np.asarray(readings, dtype=float)
+        if r.ndim != 1 or r.size < self._count_needed:
+            self._refuse(r)
+        values = r.tolist()
+        picked = self._pick(values)
+        if self._most:
+            value = max(picked)
+            if value != value:
+                k, value = self._closest(values)
+            else:
+                k = picked.index(value)
+            if value >= self._collision:
+                return self._collision_at[k]
+            if value >= self._obstacle:
+                return self._obstacle_at[k]
+        else:
+            value = min(picked)
+            if value != value:
+                k, value = self._closest(values)
+            else:
+                k = picked.index(value)
+            if value <= self._collision:
+                return self._collision_at[k]
+            if value <= self._obstacle:
+                return self._obstacle_at[k]
         return Antigen.TARGET_SEEN if target_seen else Antigen.TARGET_UNSEEN
 
 

@@ -1,10 +1,11 @@
 """Frozen dataclasses made without their __init__, for the few made every control period.
 
 A frozen dataclass's generated __init__ sets each field through ``object.__setattr__`` (its
-own __setattr__ refuses), which costs about as much again as filling the instance's
-``__dict__`` directly. :func:`filled` does the latter; the instance is the one ``cls(**fields)``
+own __setattr__ refuses), which costs about twice as much as handing the instance its
+``__dict__`` whole. :func:`filled` does the latter: the instance is the one ``cls(**fields)``
 makes (same fields, equality, hash, repr, pickling and ``dataclasses.replace``) as long as
-every field is given and the class has no ``__post_init__`` and no ``__slots__``.
+every field is given, in declaration order, and the class has no ``__post_init__`` and no
+``__slots__``.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ T = TypeVar("T")
 
 
 def filled(cls: type[T], fields: dict[str, Any]) -> T:
-    """``cls(**fields)`` for a frozen dataclass, every field given, in declaration order."""
+    """``cls(**fields)`` for a frozen dataclass; ``fields`` (every field) becomes its __dict__."""
     obj = object.__new__(cls)
-    obj.__dict__.update(fields)
+    object.__setattr__(obj, "__dict__", fields)  # the class's own __setattr__ refuses any name
     return obj

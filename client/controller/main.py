@@ -53,7 +53,7 @@ def _caps(params: ControllerParams, limits: DriveLimits) -> tuple[float | None, 
     return _cap(v, d.max_speed_mps), _cap(w, d.max_yaw_rate_radps)
 
 
-@dataclass
+@dataclass(slots=True)
 class _Running:
     """The behaviour now in control and what has happened since it started."""
 

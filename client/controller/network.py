@@ -91,11 +91,13 @@ def _argmax(values: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0]) if best.size == 1 else int(rng.choice(best))
 
 
-def _argmax_list(values: list[float], rng: np.random.Generator) -> int:
-    """``_argmax`` of float64 values as a list, with the same result and the same draws."""
-    total = sum(values)  # only to see a NaN (or inf - inf): numpy's max propagates it, Python's does not
-    if total != total:
-        return _argmax(np.array(values, dtype=float), rng)
+def _argmax_list(values: list[float], rng: np.random.Generator, finite: bool = False) -> int:
+    """``_argmax`` of float64 values as a list, with the same result and the same draws
+    (``finite``: the caller knows there is no inf or NaN)."""
+    if not finite:
+        total = sum(values)  # only to see a NaN (or inf - inf): numpy's max propagates it, Python's does not
+        if total != total:
+            return _argmax(np.array(values, dtype=float), rng)
     top = max(values)
     threshold = top - 1e-12
     if len(values) == 1 or sorted(values)[-2] < threshold:  # one maximum (the usual case)
@@ -168,48 +170,67 @@ def _sparse_row_sum(values: list[float], cols: list[int], width: int) -> float:
     return _row_sum(row)
 
 
-def _terms(p: list[list[float]], n: list[list[float]], cols: list[list[int]], l: int, phi: float, total: float,
-           k1: float, k2: float) -> tuple[list[float], list[float]]:
-    """Equations (2) and (3) as ``stimulation`` and ``suppression`` compute them, on lists.
+def _equations(p: list[list[float]], n: list[list[float]], cols: list[list[int]], l: int, m: int, phi: float,
+               total: float, pr: NetworkParams) -> tuple[list[float], list[float], list[float], list[float]]:
+    """Equations (2)-(5) for antigen column m and antigenic set l, on lists, as the arrays
+    compute them: alpha, delta, P2 and the new clone counts of column m (before the floor).
 
     C_ij is (phi N_ij) / total as ``concentrations`` computes it. Each row's terms are numpy's,
-    in numpy's order: ((1 - P_ij) I_lj) C_ij C_lj and ((P_lj I_ij) C_ij) C_lj, summed as numpy
+    in numpy's order, ((1 - P_ij) I_lj) C_ij C_lj and ((P_lj I_ij) C_ij) C_lj, summed as numpy
     sums a row. Only the terms with I = 1 are computed (x * 1.0 is x): the others are zeros
     when P and C are finite, which the caller checks (an inf times 0 would be NaN). One or two
-    terms sum as ``_sparse_row_sum`` sums them, written out (most rows have no more).
+    terms are summed as ``_sparse_row_sum`` sums them, written out (most rows have no more),
+    more in a whole row. One pass over the rows: this runs at every selection.
     """
     width = len(p[0])
-    p_l, cols_l = p[l], cols[l]
-    c_l = [phi * x / total for x in n[l]]
+    k1, k2, b, keep = pr.k1, pr.k2, pr.b, 1.0 - pr.k3
+    p_l, n_l, cols_l = p[l], n[l], cols[l]
     k_l = len(cols_l)
-    if k_l == 0:  # l holds no idiotope: every term of eq. (2) is zero
-        alpha = [k1 * 0.0] * len(p)
-    elif k_l == 1:
-        j = cols_l[0]
-        alpha = [k1 * (0.0 + ((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j]) for p_i, n_i in zip(p, n)]
+    j0 = j1 = 0
+    c0 = c1 = 0.0
+    if k_l == 1:
+        j0 = cols_l[0]
+        c0 = phi * n_l[j0] / total
     elif k_l == 2:
-        j, jj = cols_l
-        alpha = [k1 * (0.0 + (((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j]
-                              + ((1.0 - p_i[jj]) * (phi * n_i[jj] / total)) * c_l[jj])) for p_i, n_i in zip(p, n)]
-    else:
-        alpha = [k1 * _sparse_row_sum([((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j] for j in cols_l], cols_l,
-                                      width) for p_i, n_i in zip(p, n)]
-    delta = []
-    for n_i, cols_i in zip(n, cols):
+        j0, j1 = cols_l
+        c0, c1 = phi * n_l[j0] / total, phi * n_l[j1] / total
+    elif k_l:
+        c_l = [phi * x / total for x in n_l]
+    zero1, zero2 = k1 * 0.0, k2 * 0.0
+    alpha, delta, p2, n_new = [], [], [], []
+    for p_i, n_i, cols_i in zip(p, n, cols):
+        if k_l == 0:  # l holds no idiotope: every term of eq. (2) is zero
+            a = zero1
+        elif k_l == 1:
+            a = k1 * (0.0 + ((1.0 - p_i[j0]) * (phi * n_i[j0] / total)) * c0)
+        elif k_l == 2:
+            a = k1 * (0.0 + (((1.0 - p_i[j0]) * (phi * n_i[j0] / total)) * c0
+                             + ((1.0 - p_i[j1]) * (phi * n_i[j1] / total)) * c1))
+        else:
+            a = k1 * _sparse_row_sum([((1.0 - p_i[j]) * (phi * n_i[j] / total)) * c_l[j] for j in cols_l], cols_l,
+                                     width)
+        # eq. (3): C_lj once for each of row i's idiotope columns (each column is one row's)
         k = len(cols_i)
         if k == 0:
-            delta.append(k2 * 0.0)
+            d = zero2
         elif k == 1:
             j = cols_i[0]
-            delta.append(k2 * (0.0 + (p_l[j] * (phi * n_i[j] / total)) * c_l[j]))
+            d = k2 * (0.0 + (p_l[j] * (phi * n_i[j] / total)) * (phi * n_l[j] / total))
         elif k == 2:
             j, jj = cols_i
-            delta.append(k2 * (0.0 + ((p_l[j] * (phi * n_i[j] / total)) * c_l[j]
-                                      + (p_l[jj] * (phi * n_i[jj] / total)) * c_l[jj])))
+            d = k2 * (0.0 + ((p_l[j] * (phi * n_i[j] / total)) * (phi * n_l[j] / total)
+                             + (p_l[jj] * (phi * n_i[jj] / total)) * (phi * n_l[jj] / total)))
         else:
-            delta.append(k2 * _sparse_row_sum([(p_l[j] * (phi * n_i[j] / total)) * c_l[j] for j in cols_i], cols_i,
-                                              width))
-    return alpha, delta
+            row = [0.0] * width
+            for j in cols_i:
+                row[j] = (p_l[j] * (phi * n_i[j] / total)) * (phi * n_l[j] / total)
+            d = k2 * _row_sum(row)
+        q = (p_i[m] + a) - d  # eq. (4)
+        alpha.append(a)
+        delta.append(d)
+        p2.append(q)
+        n_new.append(b * q + n_i[m] * keep)  # eq. (5)
+    return alpha, delta, p2, n_new
 
 
 def _finite(rows: list[list[float]]) -> bool:
@@ -271,7 +292,9 @@ class ImmuneNetwork:
         self.N = np.full_like(self.P, params.n0)
         self.selections = 0
         self.differences = 0
-        self._cols_of: tuple[bytes, list[list[int]] | None] | None = None  # I's bytes, its columns
+        self._cols_of: tuple[tuple, list[list[int]] | None] | None = None  # I's shape and bytes, its columns
+        # P as lists and whether all of it is finite, while P is what it was (reinforce keeps it)
+        self._p_left: tuple[tuple, list[list[float]], bool] | None = None
         # N as the last selection left it (lists), its sum's accumulators, no count negative
         self._left: tuple[list[list[float]], list[float] | None, bool] | None = None
 
@@ -298,7 +321,7 @@ class ImmuneNetwork:
 
     def _idiotope_columns(self) -> list[list[int]] | None:
         """``_ones_by_row(self.I)``, worked out again only when I has changed."""
-        key = self.I.tobytes()  # I is fixed, but a test or a tool may set it: check it is the same
+        key = (self.I.shape, self.I.tobytes())  # I is fixed, but a test or a tool may set it
         if self._cols_of is None or self._cols_of[0] != key:
             self._cols_of = (key, _ones_by_row(self.I))
         return self._cols_of[1]
@@ -307,18 +330,30 @@ class ImmuneNetwork:
         """Choose the behaviour for antigen column m (and, if idiotypic, update N)."""
         if not 0 <= m < self.P.shape[1]:
             raise ValueError(f"antigen column {m} outside 0..{self.P.shape[1] - 1}")
-        p = self.P.tolist() if self.P.dtype is _F64 else None
+        p, finite = self._p_lists() if self.P.dtype is _F64 else (None, False)
         # antigenic(m), from the rows already read
-        l = _argmax_list([row[m] for row in p], self._rng) if p is not None else self.antigenic(m)
+        l = _argmax_list([row[m] for row in p], self._rng, finite) if p is not None else self.antigenic(m)
         self.selections += 1
         if not self.idiotypic:
             return Selection(m=m, antigenic=l, chosen=l)
-        sel = self._select_lists(m, l, p) if p is not None else None
+        sel = self._select_lists(m, l, p) if p is not None and finite else None
         if sel is None:
             sel = self._select_arrays(m, l)
         if sel.idiotypic_difference:
             self.differences += 1
         return sel
+
+    def _p_lists(self) -> tuple[list[list[float]], bool]:
+        """P (float64) as lists, and whether all of it is finite; kept while P is unchanged."""
+        P = self.P
+        key = (P.shape, P.tobytes())
+        left = self._p_left
+        if left is not None and left[0] == key:
+            return left[1], left[2]
+        p = P.tolist()
+        finite = _finite(p)
+        self._p_left = (key, p, finite)
+        return p, finite
 
     def _select_arrays(self, m: int, l: int) -> Selection:
         """Equations (2)-(6) on the arrays: the reference for ``_select_lists``."""
@@ -342,13 +377,14 @@ class ImmuneNetwork:
         """``_select_arrays`` on Python floats, the same to the last bit (on a 5 x 8 matrix
         numpy costs a microsecond an operation, Python a few hundredths); ``p`` is P as lists.
         None where it cannot promise that: N not float64 or not P's shape, I not 0/1, no
-        clones left, an inf or NaN in P or C. The caller then uses the arrays."""
+        clones left, an inf or NaN in C (the caller has seen to P). The caller then uses the
+        arrays."""
         shape = self.P.shape
         N = self.N
         if N.dtype is not _F64 or self.I.shape != shape or N.shape != shape:
             return None
         cols = self._idiotope_columns()
-        if cols is None or not _finite(p):
+        if cols is None:
             return None
         pr = self.params
         phi = pr.phi
@@ -366,19 +402,18 @@ class ImmuneNetwork:
         if not (math.isfinite(total) and total > 0.0 and _finite_concentrations(n, phi, total, nonneg)):
             self._left = None
             return None
-        alpha, delta = _terms(p, n, cols, l, phi, total, pr.k1, pr.k2)
-        p2 = [(row[m] + a) - d for row, a, d in zip(p, alpha, delta)]
-        keep, b = 1.0 - pr.k3, pr.b
-        n_new = [b * q + row[m] * keep for q, row in zip(p2, n)]
+        alpha, delta, p2, n_new = _equations(p, n, cols, l, m, phi, total, pr)
+        written = False
         if pr.floor_n:
             floored = _floor_zero(n_new)
-            if floored is None:
+            if floored is None:  # a zero or a NaN: numpy's own maximum
                 N[:, m] = np.maximum(np.array(n_new), 0.0)
-                n_new = N[:, m].tolist()
+                n_new, written = N[:, m].tolist(), True
             else:
-                N[:, m] = n_new = floored
-        else:
-            N[:, m] = n_new
+                n_new = floored
+        if acc is None and not written:
+            N[:, m] = n_new  # before the sum below; otherwise with the arrays, at the end
+            written = True
         if acc is not None:
             acc[m] = reduce(add, n_new)
         if pr.select_after_update:
@@ -390,14 +425,25 @@ class ImmuneNetwork:
             row[m] = x
         self._left = (n, acc, nonneg and min(n_new) >= 0.0)
         chosen = _argmax_list(c_sel, self._rng)
-        # one array, each field a row of it; fromiter unboxes floats faster than array
-        arrays = np.fromiter(chain(p2, c_sel, alpha, delta), np.float64, 4 * len(p2)).reshape(4, len(p2))
+        # One array: each field a row of it, and the new counts' row copied into N (no list to
+        # convert again); fromiter unboxes floats faster than array does.
+        rows = len(p2)
+        arrays = np.fromiter(chain(p2, c_sel, alpha, delta, n_new), np.float64, 5 * rows).reshape(5, rows)
+        if not written:
+            N[:, m] = arrays[4]
         return filled(Selection, {"m": m, "antigenic": l, "chosen": chosen, "p2": arrays[0], "concentration": arrays[1],
                                   "stimulation": arrays[2], "suppression": arrays[3]})
 
     def reinforce(self, i: int, m: int, delta: float) -> float:
         """RL update after a behaviour: P_im += delta, kept in [p_min, p_max] if clip_p; the new P_im."""
+        left = self._p_left
+        kept = left is not None and left[0] == (self.P.shape, self.P.tobytes())
         value = self.P[i, m] + delta
         pr = self.params
         self.P[i, m] = float(min(max(value, pr.p_min), pr.p_max)) if pr.clip_p else float(value)
-        return float(self.P[i, m])
+        new = float(self.P[i, m])
+        if kept:  # the lists select reads: this one entry changed
+            assert left is not None
+            left[1][i][m] = new
+            self._p_left = ((self.P.shape, self.P.tobytes()), left[1], left[2] and math.isfinite(new))
+        return new

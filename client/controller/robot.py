@@ -74,20 +74,30 @@ class RobotModule:
         self.blobfinder = blobfinder
         self.target_color = int(target_color)
 
+    @property
+    def profile(self) -> RobotProfile:
+        """The robot's profile: which readings, which blobfinder spec."""
+        return self._profile
+
+    @profile.setter
+    def profile(self, profile: RobotProfile) -> None:
+        self._profile = profile
+        self._raw = profile.distance.reading == "raw"  # read every period: looked up once
+        self._blob_spec = profile.blobfinder
+
     def readings(self) -> np.ndarray:
         """Distance readings in the profile's unit."""
-        spec = self.profile.distance
-        values = self.ranger.raw if spec.reading == "raw" else self.ranger.ranges
-        return np.asarray(values, dtype=float)
+        return np.asarray(self.ranger.raw if self._raw else self.ranger.ranges, dtype=float)
 
     def blob(self) -> BlobInfo:
         """GetBlobInfo(): the largest target-coloured blob and its direction."""
         bf = self.blobfinder
         if bf is None:
             return BlobInfo.unseen()
-        # get_blob_info only iterates over the blobs: no copy of the proxy's list
-        return get_blob_info(bf.blobs, int(bf.width or 0), int(bf.height or 0), self.target_color,
-                             self.profile.blobfinder)
+        blobs = bf.blobs  # get_blob_info only iterates over them: no copy of the proxy's list
+        if not blobs:  # what get_blob_info gives for none, without asking for the image size
+            return BlobInfo.unseen()
+        return get_blob_info(blobs, int(bf.width or 0), int(bf.height or 0), self.target_color, self._blob_spec)
 
     def read(self, time_s: float) -> Perception:
         """ReadSensors() and GetBlobInfo() for this control period."""

@@ -94,6 +94,8 @@ def test_selection_equals_the_numpy_equations_bit_for_bit(seed: int) -> None:
             if rng.random() < 0.1:  # N changed from outside between two selections
                 i, j = int(rng.integers(rows)), int(rng.integers(8))
                 net.N[i, j] = ref_n[i, j] = float(rng.choice([0.0, -5.0, rng.uniform(0, 3000)]))
+            if rng.random() < 0.1:  # and P (as the GA's main module does)
+                net.P[int(rng.integers(rows)), int(rng.integers(8))] = float(rng.uniform(-0.2, 1.2))
         assert net.selections == 60
         assert net._rng.bit_generator.state == ref_rng.bit_generator.state
 
