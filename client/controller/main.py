@@ -101,7 +101,7 @@ class MainModule:
         # or 8 are presented", i.e. every selection made for one (docs/fidelity.md, section 5).
         self.collisions = 0
         self.collision_onsets = 0  # a collision antigen after a period without one
-        self._antigen_counts = [0] * 8  # periods per antigen (a list: counted every period)
+        self._antigen_counts = [0] * 9  # periods per antigen value 1-8 (a list: counted every period)
         self.last_reward: float | None = None
         self.last_wheels = Wheels(0.0, 0.0)
         self._caps = _caps(params, limits)
@@ -110,6 +110,9 @@ class MainModule:
         self._coder = antigen_coder(profile.distance)
         bp = params.behaviour
         self._min_s, self._max_s, self._danger_ends = bp.min_s, bp.max_s, bp.danger_ends
+        # eta is in units of the unscaled P, so p_scale sets the network's regime (P against
+        # the 1 of eq. 2 and against N0) without changing how fast RL reorders the sets.
+        self._p_step = params.reward.eta * params.network.p_scale  # x reward: the RL step
         self._velocity = VelocityMap(profile.transfer, wheel_radius_m=limits.wheel_radius_m,
                                      max_speed_mps=self._caps[0], max_yaw_rate_radps=self._caps[1])
 
@@ -127,7 +130,7 @@ class MainModule:
     @property
     def antigen_counts(self) -> np.ndarray:
         """Control periods per antigen so far, ``(8,)`` ints by column (antigen - 1); a copy."""
-        return np.array(self._antigen_counts, dtype=int)
+        return np.array(self._antigen_counts[1:], dtype=int)
 
     @property
     def running(self) -> Selection | None:
@@ -156,17 +159,10 @@ class MainModule:
             "area_end": perc.blob.area_frac,
             "goal_reached": goal,
         })
-        r = reward(
-            out,
-            self.params.reward,
-            psi_rad=self.profile.transfer.psi_rad,
-            wheel_radius_m=self.limits.wheel_radius_m,
-        )
+        r = reward(out, self.params.reward, psi_rad=self.profile.transfer.psi_rad,
+                   wheel_radius_m=self.limits.wheel_radius_m)
         self.last_reward = r
-        # eta is in units of the unscaled P, so p_scale sets the network's regime (P against
-        # the 1 of eq. 2 and against N0) without changing how fast RL reorders the sets.
-        step = self.params.reward.eta * self.params.network.p_scale * r
-        self.network.reinforce(run.selection.chosen, run.antigen.index, step)
+        self.network.reinforce(run.selection.chosen, run.antigen.index, self._p_step * r)
 
     def _select(self, perc: Perception, antigen: Antigen) -> None:
         sel = self.network.select(antigen.index)
@@ -188,7 +184,7 @@ class MainModule:
         blob = perc.blob
         antigen = self._coder.encode(perc.readings, target_seen=blob.seen)
         self.antigen = antigen
-        self._antigen_counts[antigen.index] += 1
+        self._antigen_counts[antigen] += 1  # an IntEnum indexes by its value
         collision = antigen.is_collision
         onset = collision and not self._last_collision
         if onset:

@@ -19,14 +19,13 @@ The RL-only controller chooses l and never touches N.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import FrozenInstanceError, dataclass
 from functools import reduce
 from itertools import chain
 from operator import add
 
 import numpy as np
 
-from ais.client.controller.frozen import filled
 from ais.client.controller.genes import GeneticSequence
 from ais.client.controller.params import NetworkParams
 
@@ -50,6 +49,47 @@ class Selection:
     def idiotypic_difference(self) -> bool:
         """The network chose another antibody than the antigenic one."""
         return self.chosen != self.antigenic
+
+
+_ARRAYS = ("p2", "concentration", "stimulation", "suppression")
+
+
+def _array_field(name: str) -> property:
+    def get(self: "_ListSelection") -> np.ndarray:
+        d = self.__dict__
+        if name not in d:  # the first read of any: all four, as one array's rows
+            lists = d["_lists"]
+            rows = len(lists[0])
+            arrays = np.fromiter(chain(*lists), np.float64, 4 * rows).reshape(4, rows)
+            for k, field in enumerate(_ARRAYS):
+                d.setdefault(field, arrays[k])
+        return d[name]
+
+    def set_(self: "_ListSelection", value: np.ndarray) -> None:  # the dataclass __init__ (replace())
+        self.__dict__[name] = value
+
+    return property(get, set_, doc=f"``Selection.{name}``, made from the list when first read")
+
+
+class _ListSelection(Selection):
+    """A Selection made by the network's list path: its four arrays are made from the lists
+    when one is first read (a trial reads none of them at most selections; a state publisher
+    or a trace reads them all). Equal in every other way; frozen like a Selection."""
+
+    p2 = _array_field("p2")
+    concentration = _array_field("concentration")
+    stimulation = _array_field("stimulation")
+    suppression = _array_field("suppression")
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    @classmethod
+    def of(cls, m: int, antigenic: int, chosen: int, lists: tuple[list[float], ...]) -> "_ListSelection":
+        """The selection with (P2, C, alpha, delta) as lists."""
+        obj = object.__new__(cls)
+        object.__setattr__(obj, "__dict__", {"m": m, "antigenic": antigenic, "chosen": chosen, "_lists": lists})
+        return obj
 
 
 def paratope(seq: GeneticSequence, rho: float, *, scale: float = 1.0, fitness: str = "normalised") -> np.ndarray:
@@ -425,14 +465,9 @@ class ImmuneNetwork:
             row[m] = x
         self._left = (n, acc, nonneg and min(n_new) >= 0.0)
         chosen = _argmax_list(c_sel, self._rng)
-        # One array: each field a row of it, and the new counts' row copied into N (no list to
-        # convert again); fromiter unboxes floats faster than array does.
-        rows = len(p2)
-        arrays = np.fromiter(chain(p2, c_sel, alpha, delta, n_new), np.float64, 5 * rows).reshape(5, rows)
         if not written:
-            N[:, m] = arrays[4]
-        return filled(Selection, {"m": m, "antigenic": l, "chosen": chosen, "p2": arrays[0], "concentration": arrays[1],
-                                  "stimulation": arrays[2], "suppression": arrays[3]})
+            N[:, m] = n_new
+        return _ListSelection.of(m, l, chosen, (p2, c_sel, alpha, delta))
 
     def reinforce(self, i: int, m: int, delta: float) -> float:
         """RL update after a behaviour: P_im += delta, kept in [p_min, p_max] if clip_p; the new P_im."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import pickle
 import random
-from dataclasses import asdict, replace
+from dataclasses import FrozenInstanceError, asdict, fields, replace
 
 import numpy as np
 import pytest
@@ -21,7 +21,8 @@ from ais.client.controller.antigen import Antigen, closest_reading, encode_antig
 from ais.client.controller.behaviours import BehaviourRunner, VelocityMap, Wheels, to_velocity
 from ais.client.controller.blobinfo import BlobInfo, Direction
 from ais.client.controller.genes import Gene, GeneticSequence
-from ais.client.controller.network import ImmuneNetwork, NetworkParams, _pairwise, _row_sum, idiotope
+from ais.client.controller.network import (ImmuneNetwork, NetworkParams, Selection, _pairwise, _row_sum,
+                                           idiotope)
 from ais.client.controller.profile import resolve_profile
 from ais.client.controller.robot import Perception, RobotModule
 
@@ -131,6 +132,28 @@ def test_the_default_network_takes_the_list_path_and_odd_values_the_arrays() -> 
         assert used == [1]
         assert (sel.antigenic, sel.chosen) == want[:2]
         assert _same_bits(sel.stimulation, want[4]) and _same_bits(a.N, ref_n)
+
+
+def test_a_list_path_selection_is_an_ordinary_selection() -> None:
+    net = ImmuneNetwork(_seq(5), NetworkParams(), rng=np.random.default_rng(0))
+    net.P = np.random.default_rng(3).uniform(0.2, 0.9, size=(5, 8))
+    net.I = idiotope(net.P)
+    sel = net.select(2)
+    ref_n, ref_rng = np.full((5, 8), 1000.0), np.random.default_rng(0)
+    want = _reference_select(net.P, net.I, ref_n, 2, net.params, ref_rng)
+    assert isinstance(sel, Selection) and fields(sel) == fields(Selection)
+    for got, ref in zip((sel.p2, sel.concentration, sel.stimulation, sel.suppression), want[2:]):
+        assert isinstance(got, np.ndarray) and _same_bits(got, ref)
+    assert sel.p2 is sel.p2  # made once
+    again = pickle.loads(pickle.dumps(sel))
+    assert _same_bits(again.suppression, want[5]) and again.chosen == sel.chosen
+    moved = replace(sel, chosen=4)
+    assert moved.chosen == 4 and _same_bits(moved.p2, want[2])
+    assert _same_bits(asdict(sel)["concentration"], want[3]) and "(m=2, antigenic=" in repr(sel) and "p2=array(" in repr(sel)
+    with pytest.raises(FrozenInstanceError):
+        sel.chosen = 1  # type: ignore[misc]
+    fresh = net.select(3)  # read before anything else: all four arrays at once
+    assert fresh.stimulation.shape == (5,) and fresh.idiotypic_difference == (fresh.chosen != fresh.antigenic)
 
 
 def test_row_sum_is_numpys_pairwise_sum() -> None:
