@@ -64,5 +64,6 @@ def get_blob_info(blobs: Sequence[Any], width: int, height: int, target_color: i
         direction = Direction.RIGHT
     else:
         direction = Direction.CENTRE
-    return filled(BlobInfo, {"seen": True, "direction": direction, "area_frac": float(best.area) / float(width * height),
+    return filled(BlobInfo, {"seen": True, "direction": direction,  # BlobInfo(...), a fifth of the periods
+                             "area_frac": float(best.area) / float(width * height),
                              "offset": max(-1.0, min(1.0, offset))})

@@ -52,6 +52,8 @@ SCRIPTS = [
     # The side by side (--against) runs it once more per side, here both on this interpreter.
     Script("perf/reset.py", ("--quick", "--json", "{tmp}/record.json"), slow=False, record=True,
            then=(("perf/reset.py", "--quick", "--against", PY),)),
+    # --against this interpreter: its worker process is run too
+    Script("perf/controller.py", ("--quick", "--against", PY, "--json", "{tmp}/record.json"), slow=False, record=True),
     Script("analysis/replay_network.py", slow=False),
     Script("analysis/protocol_summary.py", ("--help",), slow=False),
     Script("analysis/transfer_mechanism.py", slow=False),

@@ -149,7 +149,8 @@ def test_a_list_path_selection_is_an_ordinary_selection() -> None:
     assert _same_bits(again.suppression, want[5]) and again.chosen == sel.chosen
     moved = replace(sel, chosen=4)
     assert moved.chosen == 4 and _same_bits(moved.p2, want[2])
-    assert _same_bits(asdict(sel)["concentration"], want[3]) and "(m=2, antigenic=" in repr(sel) and "p2=array(" in repr(sel)
+    assert _same_bits(asdict(sel)["concentration"], want[3])
+    assert "(m=2, antigenic=" in repr(sel) and "p2=array(" in repr(sel)
     with pytest.raises(FrozenInstanceError):
         sel.chosen = 1  # type: ignore[misc]
     fresh = net.select(3)  # read before anything else: all four arrays at once
@@ -172,7 +173,8 @@ def test_row_sum_is_numpys_pairwise_sum() -> None:
             assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want)
             assert 0.0 + _pairwise(a, 0, n) == want
     for rows in (1, 5, 17):  # numpy sums the rows of a (rows, 8) matrix one by one, so
-        m = np.random.default_rng(rows).normal(size=(rows, 8)) * 10.0 ** np.random.default_rng(0).integers(-8, 8, size=(rows, 8))
+        g = np.random.default_rng(rows)
+        m = g.normal(size=(rows, 8)) * 10.0 ** g.integers(-8, 8, size=(rows, 8))
         assert [_row_sum(r) for r in m.tolist()] == m.sum(axis=1).tolist()
 
 
@@ -271,7 +273,8 @@ def test_behaviours_equal_the_reference_draw_for_draw() -> None:
     blobs = [BlobInfo.unseen()] + [BlobInfo(seen=True, direction=d, area_frac=0.1) for d in Direction]
     for k in range(300):
         gene = Gene(antigen=0, T=rng.randint(1, 6), S=rng.randint(0, 1000), F=rng.randint(0, 100),
-                    A=rng.randint(0, 100), D=rng.randint(1, 2), Rf=rng.randint(0, 100), Ra=rng.randint(0, 100), score=50)
+                    A=rng.randint(0, 100), D=rng.randint(1, 2), Rf=rng.randint(0, 100), Ra=rng.randint(0, 100),
+                    score=50)
         runner, ref_rng, state = BehaviourRunner(gene, np.random.default_rng(k)), np.random.default_rng(k), {"left": 0}
         for _ in range(40):
             blob = rng.choice(blobs)
