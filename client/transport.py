@@ -26,7 +26,7 @@ from typing import Any, Protocol, TypeVar
 from pydantic import BaseModel, ValidationError
 
 from ais.proto import DecodeError, DeviceAddr, KeyLayout
-from ais.proto.codec import Body, from_body
+from ais.proto.codec import Body, field_error, from_body
 from ais.proto.sim import Clock, TaskState
 
 M = TypeVar("M", bound=BaseModel)
@@ -68,9 +68,7 @@ class BodySample:
             try:
                 msg = self._msg = from_body(self.cls, self.fields)
             except ValidationError as exc:
-                first = exc.errors()[0]
-                loc = ".".join(str(p) for p in first["loc"]) or "(body)"
-                raise DecodeError(self.where, f"field '{loc}': {first['msg']}", kind=f"field '{loc}'") from None
+                raise field_error(self.where, exc) from None
         return msg
 
 
@@ -82,7 +80,7 @@ class StepClock:
     """A step's Clock as an in-process client reads it: the step's fields as the core made
     them, the per-robot task states validated into messages on first use.
 
-    It has the attributes of :class:`~ais.proto.sim.Clock`; :meth:`message` is the Clock
+    It has the attributes of :class:`~ais.proto.sim.Clock`, equal to those of the Clock
     validation gives for the same step (tests/net/test_inproc_samples.py).
     """
 
@@ -111,11 +109,6 @@ class StepClock:
         """(complete, complete_time_s) of ``robot``'s task, read from its body (None: no task)."""
         body = self._task_bodies.get(robot)
         return None if body is None else (body["complete"], body["complete_time_s"])
-
-    def message(self) -> Clock:
-        """This step's Clock message."""
-        return Clock(time_s=self.time_s, seq=self.seq, step_id=self.step_id, tasks=self.tasks,
-                     control=self.control, refused=self.refused, faults=self.faults)
 
 
 class Transport(Protocol):

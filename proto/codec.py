@@ -96,6 +96,13 @@ def pack(cls: type[BaseModel], body: Body) -> bytes:
     return msgpack.packb({"v": SCHEMA_VERSION, "t": _NAMES[cls], "b": body})
 
 
+def field_error(key: str, exc: ValidationError) -> DecodeError:
+    """The DecodeError of a body that failed validation: names ``key`` and the first field."""
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or "(body)"
+    return DecodeError(key, f"field '{where}': {first['msg']}", kind=f"field '{where}'")
+
+
 def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str = "?") -> M:
     """Parse and validate an envelope that must hold a message of type ``expect``.
 
@@ -125,9 +132,7 @@ def decode(payload: bytes | bytearray | memoryview, expect: type[M], *, key: str
     try:
         return from_body(expect, env["b"])
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "(body)"
-        raise DecodeError(key, f"field '{where}': {first['msg']}", kind=f"field '{where}'") from None
+        raise field_error(key, exc) from None
     except Exception as exc:
         raise DecodeError(key, f"body: {exc}", kind="body") from None
 

@@ -169,7 +169,7 @@ def _drive(
         if on_step is not None:
             on_step(t_rel, perc, main, client.task_state(name))
         if progress and t_rel + 1e-9 >= next_progress:
-            ts = client.task_state(name) if done is not None else None
+            ts = client.task_state(name)
             progress(_status(t_rel, main, ts.distance_m if ts is not None else log.odometry_m))
             next_progress += spec.progress_every_s
 
