@@ -62,7 +62,9 @@ class InProcessTransport:
         self.client_id = client_id
         self._on_bad = on_bad
         self._published: deque[FrameData] = deque()  # frames a request made (a reset's step 0)
-        self._paths: dict[DeviceAddr, str] = {a: str(a) for a in core.devices}
+        # id(addr) -> (addr, its path): the drivers key every step's bodies with the same
+        # address objects, and an identity lookup skips hashing and comparing the models.
+        self._paths: dict[int, tuple[DeviceAddr, str]] = {}
         self._fault: str | None = None
         self._closed = False
         core.start()  # as aisd does at open: nobody sees it, but it draws the sensors' noise
@@ -74,9 +76,21 @@ class InProcessTransport:
 
     def _frame(self, out: StepOut) -> FrameData:
         paths = self._paths
+        data = {}
+        for addr, body in out.bodies.items():
+            known = paths.get(id(addr))
+            if known is None or known[0] is not addr:
+                known = self._path_of(addr)
+            data[known[1]] = body
         clock = StepClock(out.time_s, out.seq, out.step_id, out.tasks, out.control, out.refused, out.faults)
-        return FrameData(clock,  # type: ignore[arg-type]  # what a client reads of a Clock
-                         {paths[addr]: body for addr, body in out.bodies.items()})
+        return FrameData(clock, data)  # type: ignore[arg-type]  # what a client reads of a Clock
+
+    def _path_of(self, addr: DeviceAddr) -> tuple[DeviceAddr, str]:
+        """Remember ``addr`` (an object not seen before: a rebuilt world's) and its path."""
+        if len(self._paths) >= 1024:  # every reset brings new objects: keep the table small
+            self._paths.clear()
+        known = self._paths[id(addr)] = (addr, str(addr))  # holding addr keeps its id unique
+        return known
 
     def _call(self, what: str, fn: Any, *args: Any) -> Any:
         self.raise_if_broken()

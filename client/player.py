@@ -538,6 +538,17 @@ class PlayerClient:
         ts = clock.tasks.get(robot)
         return None if ts is None else (ts.complete, ts.complete_time_s)
 
+    def task_xy(self, robot: str) -> tuple[float, float] | None:
+        """(x, y) [m] of the robot's true pose in the latest frame, None as for
+        :meth:`task_state`: what a trajectory samples, without making a TaskState."""
+        clock = self._clock
+        if clock is None:
+            return None
+        if clock.__class__ is StepClock:
+            return clock.task_xy(robot)  # type: ignore[attr-defined]
+        ts = clock.tasks.get(robot)
+        return None if ts is None else (ts.pose.x, ts.pose.y)
+
     # ---- commands -------------------------------------------------------------------------
 
     def publisher(self, key: str) -> Any:

@@ -7,6 +7,9 @@ Arrays are read-only views of the cached sample; copy them to keep a history.
 
 from __future__ import annotations
 
+import array
+import math
+from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
 import numpy as np
@@ -38,9 +41,14 @@ _EMPTY.flags.writeable = False
 
 
 def _frozen(values: list[float]) -> np.ndarray:
-    a = np.asarray(values, dtype=np.float64)
-    a.flags.writeable = False
-    return a
+    # A float64 array over immutable bytes: read-only by construction, and about a third
+    # cheaper than asarray plus clearing the writeable flag (this runs every step).
+    return np.frombuffer(array.array("d", values).tobytes(), dtype=np.float64)
+
+
+def _same_float(a: object, b: float) -> bool:
+    """``a`` is the float ``b``, to the sign of zero (a command that can reuse ``b``'s message)."""
+    return a.__class__ is float and a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))  # type: ignore[arg-type]
 
 
 class _Proxy(Generic[D]):
@@ -84,10 +92,17 @@ class Position2dProxy(_Proxy[Position2dData]):
         self._cmd_key = client.keys.cmd(self.addr)
         client.prepare_command(self._cmd_key)
         self._state = MotorState.ON
+        self._last_cmd: Position2dCmd | None = None  # the last set_speed's message
 
     def set_speed(self, xspeed: float, yawspeed: float) -> None:
         """Command a forward speed [m/s] and a yaw rate [rad/s] (the driver clamps them)."""
-        self.client.command(self._cmd_key, Position2dCmd(vx=xspeed, va=yawspeed, state=self._state))
+        # A controller repeats its set-point for most periods (5 in 6 in the main job): the
+        # last message, frozen, is that command again without validating a new one.
+        last = self._last_cmd
+        if (last is None or last.state is not self._state or not _same_float(xspeed, last.vx)
+                or not _same_float(yawspeed, last.va)):
+            last = self._last_cmd = Position2dCmd(vx=xspeed, va=yawspeed, state=self._state)
+        self.client.command(self._cmd_key, last)
 
     def set_velocity(self, vx: float, vy: float, va: float) -> None:
         """Command all three velocity components [m/s, m/s, rad/s] (vy: holonomic bases)."""
@@ -164,12 +179,13 @@ class Position2dProxy(_Proxy[Position2dData]):
 
 
 class _RangerProxy(_Proxy[D]):
-    """Sonar and IR arrays: ranges as a numpy array, poses from the geometry."""
+    """Sonar and IR arrays: ranges as a numpy array (or a tuple of floats), poses from the
+    geometry."""
 
     def __init__(self, client: PlayerClient, robot: str, index: int = 0) -> None:
         super().__init__(client, robot, index)
-        self._kept: object = None  # the client's sample the arrays were made from
-        self._ranges = _EMPTY
+        self._kept: object = None  # the client's sample the cached values were made from
+        self._made: dict[str, Any] = {}  # what was made from it, by getter
         self.geom = self.request_geom()
 
     def request_geom(self) -> RangerGeom:
@@ -182,28 +198,34 @@ class _RangerProxy(_Proxy[D]):
         """[m, m, rad] each transducer's pose in the robot frame, in index order."""
         return list(self.geom.poses)
 
-    def _refresh(self) -> None:
+    def _from_sample(self, name: str, field: str, make: Callable[[list[float]], Any], empty: Any) -> Any:
+        """``make(field of the cached sample)``, made once per sample (``empty`` before any)."""
         kept = self.client.kept(self._key)
         if kept is not self._kept:
             self._kept = kept
+            self._made = {}
+        got = self._made.get(name)
+        if got is None:
             f = self.client.fields(self._key)
-            self._ranges = _frozen(f["ranges"]) if f is not None else _EMPTY
-            self._on_new(f)
-
-    def _on_new(self, f: Any) -> None:
-        """Hook for subclasses that convert more fields (``f``: the sample's fields, or None)."""
+            got = self._made[name] = make(f[field]) if f is not None else empty
+        return got
 
     @property
     def ranges(self) -> np.ndarray:
         """[m] one range per transducer (read-only)."""
-        self._refresh()
-        return self._ranges
+        return self._from_sample("ranges", "ranges", _frozen, _EMPTY)
+
+    @property
+    def range_values(self) -> tuple[float, ...]:
+        """[m] :attr:`ranges` as a tuple of Python floats: no array is made, which is what a
+        loop over a few readings in Python wants (numpy costs more than it saves there)."""
+        return self._from_sample("range_values", "ranges", tuple, ())
 
     @property
     def count(self) -> int:
         """Number of readings in the cached sample (the geometry's count before any)."""
-        self._refresh()
-        return len(self._ranges) if self._kept is not None else len(self.geom.poses)
+        values = self.range_values
+        return len(values) if self._kept is not None else len(self.geom.poses)
 
     def __len__(self) -> int:
         return self.count
@@ -225,18 +247,15 @@ class IrProxy(_RangerProxy[IrData]):
     interface = Interface.IR
     data_type = IrData
 
-    def __init__(self, client: PlayerClient, robot: str, index: int = 0) -> None:
-        self._raw = _EMPTY
-        super().__init__(client, robot, index)
-
-    def _on_new(self, f: Any) -> None:
-        self._raw = _frozen(f["raw"]) if f is not None else _EMPTY
-
     @property
     def raw(self) -> np.ndarray:
         """Raw readings as the hardware reports them (e-puck: 0-4095, higher = closer)."""
-        self._refresh()
-        return self._raw
+        return self._from_sample("raw", "raw", _frozen, _EMPTY)
+
+    @property
+    def raw_values(self) -> tuple[float, ...]:
+        """:attr:`raw` as a tuple of Python floats (as :attr:`range_values` is of the ranges)."""
+        return self._from_sample("raw_values", "raw", tuple, ())
 
 
 class _ImageSize:

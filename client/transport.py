@@ -110,6 +110,14 @@ class StepClock:
         body = self._task_bodies.get(robot)
         return None if body is None else (body["complete"], body["complete_time_s"])
 
+    def task_xy(self, robot: str) -> tuple[float, float] | None:
+        """(x, y) [m] of ``robot``'s true pose, read from its task body (None: no task)."""
+        body = self._task_bodies.get(robot)
+        if body is None:
+            return None
+        pose = body["pose"]
+        return pose["x"], pose["y"]
+
 
 class Transport(Protocol):
     """What PlayerClient needs from a link to one server."""

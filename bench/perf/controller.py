@@ -92,12 +92,13 @@ def record(steps: int, controller: str) -> tuple[list[dict[str, Any]], Any]:
 
 
 def _plain_proxies(frames: list[dict[str, Any]]) -> list[tuple[_Plain, _Plain, _Plain]]:
-    """(position, sonar, blobfinder) plain objects per step; the ranges read-only, as the proxy's."""
+    """(position, sonar, blobfinder) plain objects per step; the ranges read-only, as the proxy's
+    (and as its tuple of floats, which is what the robot module reads)."""
     out = []
     for f in frames:
         r = f["ranges"]
         r.flags.writeable = False
-        out.append((_Plain(x=f["x"], y=f["y"], yaw=f["yaw"], stall=f["stall"]), _Plain(ranges=r),
+        out.append((_Plain(x=f["x"], y=f["y"], yaw=f["yaw"], stall=f["stall"]), _Plain(ranges=r, range_values=tuple(r.tolist())),
                     _Plain(blobs=f["blobs"], width=f["width"], height=f["height"])))
     return out
 

@@ -111,13 +111,18 @@ class AntigenCoder:
         k, value = self._closest(self._values(readings))
         return self._order[k], value
 
-    def encode(self, readings: np.ndarray, *, target_seen: bool) -> Antigen:
+    def encode(self, readings: np.ndarray | tuple[float, ...], *, target_seen: bool) -> Antigen:
         """``encode_antigen(readings, spec, target_seen=...)``."""
         # _closest(_values(readings)), written out: this runs every control period
-        r = np.asarray(readings, dtype=float)
-        if r.ndim != 1 or r.size < self._count_needed:
-            self._refuse(r)
-        values = r.tolist()
+        if readings.__class__ is tuple:  # a Perception's: Python floats already
+            values = readings
+            if len(values) < self._count_needed:
+                self._refuse(np.asarray(values, dtype=float))
+        else:
+            r = np.asarray(readings, dtype=float)
+            if r.ndim != 1 or r.size < self._count_needed:
+                self._refuse(r)
+            values = r.tolist()
         picked = self._pick(values)
         if self._most:
             value = max(picked)
@@ -181,6 +186,6 @@ def side_of(index: int, spec: DistanceSpec) -> int:
     raise ValueError(f"sensor index {index} is in none of the groups right/rear/left")
 
 
-def encode_antigen(readings: np.ndarray, spec: DistanceSpec, *, target_seen: bool) -> Antigen:
+def encode_antigen(readings: np.ndarray | tuple[float, ...], spec: DistanceSpec, *, target_seen: bool) -> Antigen:
     """Table 1's antigen for one set of distance readings and the blobfinder's verdict."""
     return antigen_coder(spec).encode(readings, target_seen=target_seen)

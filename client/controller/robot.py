@@ -1,7 +1,7 @@
 """The robot module (section 4.1): sensors in, velocity out, through proxies and a profile.
 
 Everything that differs between an e-puck and a Pioneer is in the profile: which proxy gives
-distances (IrProxy.raw or SonarProxy.ranges), the blobfinder device, and the wheel geometry.
+distances (IrProxy.raw_values or SonarProxy.range_values), the blobfinder device, and the wheel geometry.
 The module takes proxy-like objects (anything with the libplayerc++-style attributes), so the
 main module can be driven by the real middleware or, in unit tests, by plain objects.
 """
@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
 
 from ais.client.controller.blobinfo import BlobInfo, get_blob_info
 from ais.client.controller.frozen import filled
@@ -23,7 +21,7 @@ class Perception:
     """One control period's view of the world (blocks 4 and 5 of the pseudo code)."""
 
     time_s: float  # [s] server clock
-    readings: np.ndarray  # distance readings in the profile's unit (raw or m)
+    readings: tuple[float, ...]  # distance readings in the profile's unit (raw or m)
     blob: BlobInfo
     x: float  # [m] odometric pose
     y: float
@@ -85,9 +83,10 @@ class RobotModule:
         self._raw = profile.distance.reading == "raw"  # read every period: looked up once
         self._blob_spec = profile.blobfinder
 
-    def readings(self) -> np.ndarray:
-        """Distance readings in the profile's unit."""
-        return np.asarray(self.ranger.raw if self._raw else self.ranger.ranges, dtype=float)
+    def readings(self) -> tuple[float, ...]:
+        """Distance readings in the profile's unit, as Python floats (the antigen coder works
+        on them one by one, where numpy would cost more than it saves)."""
+        return self.ranger.raw_values if self._raw else self.ranger.range_values
 
     def blob(self) -> BlobInfo:
         """GetBlobInfo(): the largest target-coloured blob and its direction."""

@@ -145,14 +145,14 @@ def _drive(
     while True:
         client.read()
         t_rel = client.time_s - t_start
-        # The task's completion every step; its pose (a TaskState) only when the trajectory
-        # takes a point: making one every step cost a batch step several per cent.
+        # The task's completion every step, its position when the trajectory takes a point:
+        # neither makes a TaskState (one every step cost a batch step several per cent).
         done = client.task_done(name)
         if done is None:
             log.step(t_rel, b.position.x, b.position.y)
         elif log.due(t_rel):
-            ts = client.task_state(name)
-            log.step(t_rel, ts.pose.x, ts.pose.y)  # type: ignore[union-attr]
+            x, y = client.task_xy(name)  # type: ignore[misc]
+            log.step(t_rel, x, y)
         else:
             log.tick(t_rel)
         perc = io.read(client.time_s)

@@ -219,9 +219,13 @@ def test_antigen_coding_equals_the_loop(name: str) -> None:
         got, want = closest_reading(r, spec), _reference_closest(r, spec)
         assert got == want and math.copysign(1.0, got[1]) == math.copysign(1.0, want[1])
         seen = rng.random() < 0.5
-        assert encode_antigen(r, spec, target_seen=seen) is _reference_encode(r, spec, seen)
+        want = _reference_encode(r, spec, seen)
+        assert encode_antigen(r, spec, target_seen=seen) is want
+        assert encode_antigen(tuple(r.tolist()), spec, target_seen=seen) is want  # a Perception's readings
     with pytest.raises(ValueError, match="need at least"):
         encode_antigen(np.ones(spec.count_needed - 1), spec, target_seen=False)
+    with pytest.raises(ValueError, match="need at least"):
+        encode_antigen((1.0,) * (spec.count_needed - 1), spec, target_seen=False)
 
 
 def test_antigen_properties() -> None:
@@ -314,10 +318,10 @@ def test_perception_from_read_is_an_ordinary_perception() -> None:
     prof = resolve_profile("pioneer-sim")
     blob = _Obj(color=0x0000FF, area=120, x=10, y=10)
     io = RobotModule(profile=prof, position=_Obj(x=np.float64(1.5), y=2, yaw=0.25, stall=0),
-                     ranger=_Obj(ranges=[0.5] * 16), blobfinder=_Obj(blobs=[blob], width=80, height=60),
+                     ranger=_Obj(range_values=(0.5,) * 16), blobfinder=_Obj(blobs=[blob], width=80, height=60),
                      target_color=0x0000FF)
     got = io.read(np.float64(3.0))
-    want = Perception(time_s=3.0, readings=np.full(16, 0.5), blob=io.blob(), x=1.5, y=2.0, yaw=0.25, stall=False)
+    want = Perception(time_s=3.0, readings=(0.5,) * 16, blob=io.blob(), x=1.5, y=2.0, yaw=0.25, stall=False)
     assert list(vars(got)) == list(vars(want))  # the fields, in their order
     for k, v in vars(want).items():
         g = getattr(got, k)
@@ -326,6 +330,6 @@ def test_perception_from_read_is_an_ordinary_perception() -> None:
     with pytest.raises(AttributeError):
         got.x = 0.0  # type: ignore[misc]
     again = pickle.loads(pickle.dumps(got))
-    assert again.time_s == 3.0 and np.array_equal(again.readings, got.readings)
+    assert again.time_s == 3.0 and again.readings == got.readings
     assert replace(got, x=9.0).x == 9.0 and asdict(got)["stall"] is False
     assert "Perception(time_s=3.0" in repr(got)

@@ -35,10 +35,20 @@ class Pos:
 class Sonar:
     ranges: np.ndarray = field(default_factory=lambda: np.full(16, 5.0))
 
+    @property
+    def range_values(self) -> tuple[float, ...]:
+        """What SonarProxy.range_values gives: the ranges as Python floats."""
+        return tuple(np.asarray(self.ranges, dtype=float).tolist())
+
 
 @dataclass
 class Ir:
     raw: np.ndarray = field(default_factory=lambda: np.full(8, 60.0))
+
+    @property
+    def raw_values(self) -> tuple[float, ...]:
+        """What IrProxy.raw_values gives: the raw readings as Python floats."""
+        return tuple(np.asarray(self.raw, dtype=float).tolist())
 
 
 @dataclass

@@ -33,7 +33,8 @@ def test_every_getter_reads_what_the_validated_message_holds(world: str, platfor
     try:
         robot = client.world_info().robots[0].name
         pos, rng, bf = Position2dProxy(client, robot), ranger(client, robot), BlobfinderProxy(client, robot)
-        assert (pos.x, pos.stall, bf.blobs, bf.width, len(rng.ranges)) == (0.0, False, [], 0, 0)  # before a read
+        assert (pos.x, pos.stall, bf.blobs, bf.width, len(rng.ranges), rng.range_values) == (
+            0.0, False, [], 0, 0, ())  # before a read
         seen_blobs = 0
         for step in range(400):
             pos.set_speed(0.01 if step % 100 < 50 else -0.01, turn)  # turn: the camera sweeps the room
@@ -47,8 +48,13 @@ def test_every_getter_reads_what_the_validated_message_holds(world: str, platfor
                 _same(got, want)
             r = rng.data
             _same(rng.ranges, _frozen(r.ranges))
+            _same(rng.range_values, tuple(r.ranges))
+            assert all(type(x) is float for x in rng.range_values)
             if isinstance(rng, IrProxy):
                 _same(rng.raw, _frozen(r.raw))
+                _same(rng.raw_values, tuple(r.raw))
+            ts = client.task_state(robot)
+            assert client.task_xy(robot) == (ts.pose.x, ts.pose.y)
             assert rng.count == len(r.ranges)
             b = bf.data
             _same(bf.width, b.width)
@@ -80,6 +86,7 @@ def test_the_step_clock_is_the_clock_message() -> None:
             for robot in ("pioneer", "epuck", "nobody"):
                 ts = want.tasks.get(robot)
                 assert clock.task_done(robot) == (None if ts is None else (ts.complete, ts.complete_time_s))
+                assert clock.task_xy(robot) == (None if ts is None else (ts.pose.x, ts.pose.y))
             out = core.step_commands(step, {}, b"") if core.control.holders else core._advance(step)
     finally:
         core.close()
