@@ -216,10 +216,11 @@ class DeviceServer:
     def sample(self, step_id: int = 0, t0: float | None = None) -> StepOut:
         """Every device's data now, as a step to publish (the world does not move)."""
         host = self.host
-        bodies, tasks, faults = host.sample(), host.task_bodies(), host.faults()
+        time_s, seq = host.time_s, host.seq  # read once: every step reads it here
+        bodies, tasks, faults = host.sample(time_s, seq), host.task_bodies(), host.faults()
         if t0 is not None:
             self.stats.step_engine_s += time.perf_counter() - t0
-        return StepOut(host.time_s, host.seq, step_id, bodies, tasks, self.control.wire, faults=faults)
+        return StepOut(time_s, seq, step_id, bodies, tasks, self.control.wire, faults=faults)
 
     def expire_silent_holders(self) -> None:
         """End the control of holders that used their grant for nothing in the hold timeout

@@ -138,9 +138,12 @@ class DeviceHost:
             raise ValueError("this server hosts no world (its drivers drive real robots): no task to reset")
         self.world.reset_task()
 
-    def sample(self) -> dict[DeviceAddr, Data]:
-        """Every device's data now, stamped once with the host's clock."""
-        stamp = _STAMP(time_s=self.time_s, seq=self.seq)  # one dict, shared by every body of the step
+    def sample(self, time_s: float | None = None, seq: int | None = None) -> dict[DeviceAddr, Data]:
+        """Every device's data now, stamped once with the host's clock (``time_s`` and ``seq``:
+        that clock, read already by the caller)."""
+        if time_s is None or seq is None:
+            time_s, seq = self.time_s, self.seq
+        stamp = _STAMP(time_s=time_s, seq=seq)  # one dict, shared by every body of the step
         if self._one is not None:
             return self._one.sample(stamp)
         out: dict[DeviceAddr, Data] = {}

@@ -1,8 +1,10 @@
 """Instructions per step of the main job's in-process W2 trial, counted by valgrind: an A/B
 that the shared machine's speed does not move.
 
-    python bench/perf/instructions.py [--a OLD/bin/python] [--b NEW/bin/python] [--trials 1]
+    python bench/perf/instructions.py [--a OLD/bin/python] [--b NEW/bin/python] [--trials N]
                                       [--no-prime] [--quick] [--json [FILE]]
+
+(``--trials`` defaults to 3.)
 
 Wall-clock A/B on this 2-core VM moves by 15 % between rounds of the same code (ab_trees.py's
 engine part, the same code on both sides, gave B/A 0.85-0.98 on 23 December), more than most
@@ -18,7 +20,9 @@ What it does not see: cache misses, branch mispredictions and the memory system,
 separate instructions from time (a cold step costs about 1.5 x a warm one in the loop, see
 lockstep.py's (a)). It is the measure of how much work a step does, not of how long it takes;
 lockstep.py measures that. PYTHONHASHSEED is fixed so both counts of one checkout run the
-same dict layouts.
+same dict layouts; what still varies (addresses, the files numba's cache reads at start-up)
+moved the count of the same checkout by about 1 % a step with one warm trial (449,179 and
+455,042 on 23 December), which the default of three spreads over three times the steps.
 
 ``--prime`` (the default) first runs each checkout once uncounted: valgrind's virtual CPU
 differs from the host's, so numba's cache misses on the first run under it and compiles the
@@ -97,7 +101,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--a", help="python of checkout A (e.g. before); without it only B is counted")
     ap.add_argument("--b", default=sys.executable, help="python of checkout B (default: this one)")
-    ap.add_argument("--trials", type=int, default=1, help="warm trials in the longer count")
+    ap.add_argument("--trials", type=int, default=3, help="warm trials in the longer count")
     ap.add_argument("--no-prime", dest="prime", action="store_false", help="skip the uncounted first run")
     args = add_options(ap).parse_args()
     if shutil.which("valgrind") is None:
