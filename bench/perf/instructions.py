@@ -62,18 +62,21 @@ print("RESULT", steps, round(r.time_s, 6), r.collisions, r.selections, flush=Tru
 _REFS = re.compile(r"I\s+refs:\s+([\d,]+)")
 
 
-def _count(python: str, trials: int, limit_s: float, work: Path, tag: str) -> tuple[int, str]:
-    """(instructions, the child's RESULT line) of one process under cachegrind."""
-    out = work / f"cg.{tag}"
+def counted(cmd: list[str], out: Path) -> tuple[int, str]:
+    """(instructions, the RESULT line it printed) of ``cmd`` run under cachegrind."""
     env = {**os.environ, "PYTHONHASHSEED": "0"}
-    proc = subprocess.run(["valgrind", "--tool=cachegrind", "--cache-sim=no", f"--cachegrind-out-file={out}",
-                           python, "-c", _CHILD, str(trials), str(limit_s)],
+    proc = subprocess.run(["valgrind", "--tool=cachegrind", "--cache-sim=no", f"--cachegrind-out-file={out}", *cmd],
                           capture_output=True, text=True, env=env, check=False)
     got = _REFS.search(proc.stderr)
     result = next((ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT")), None)
     if proc.returncode != 0 or got is None or result is None:
-        raise SystemExit(f"{python} under valgrind failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
+        raise SystemExit(f"{cmd[0]} under valgrind failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
     return int(got.group(1).replace(",", "")), result
+
+
+def _count(python: str, trials: int, limit_s: float, work: Path, tag: str) -> tuple[int, str]:
+    """(instructions, the child's RESULT line) of one trial process under cachegrind."""
+    return counted([python, "-c", _CHILD, str(trials), str(limit_s)], work / f"cg.{tag}")
 
 
 def per_step(python: str, trials: int, limit_s: float, prime: bool, work: Path, tag: str) -> dict[str, object]:
@@ -83,6 +86,9 @@ def per_step(python: str, trials: int, limit_s: float, prime: bool, work: Path, 
     base, _ = _count(python, 0, limit_s, work, f"{tag}.0")
     more, result = _count(python, trials, limit_s, work, f"{tag}.{trials}")
     steps = int(result.split()[1])
+    if more <= base:  # the shorter count did work the longer did not: numba compiled in it
+        raise SystemExit(f"{python}: the count without more trials ({base:,}) is not below the one with them"
+                         f" ({more:,}): numba compiled its kernels in the first (run without --no-prime)")
     return {"python": python, "instructions_base": base, "instructions_more": more, "steps": steps,
             "per_step": (more - base) / steps, "result": result}
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import subprocess
 import sys
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -56,6 +57,9 @@ SCRIPTS = [
     Script("perf/controller.py", ("--quick", "--against", PY, "--json", "{tmp}/record.json"), slow=False, record=True),
     Script("analysis/replay_network.py", slow=False),
     Script("analysis/protocol_summary.py", ("--help",), slow=False),
+    # Under valgrind a --quick run first compiles the numba kernels for valgrind's CPU (minutes):
+    # its parts are tested below instead.
+    Script("perf/instructions.py", ("--help",), slow=False),
     Script("analysis/transfer_mechanism.py", slow=False),
     # engine.py runs as ab_trees.py's A and B (each with --quick and a record of its own).
     Script("perf/ab_trees.py", ("--quick", "--a", PY, "--b", PY, "--json", "{tmp}/record.json"), record=True,
@@ -132,6 +136,36 @@ def test_every_script_is_run() -> None:
     """A script added to bench/ is added above too."""
     on_disk = {str(p.relative_to(BENCH)) for p in BENCH.glob("*/*.py")} - {"perf/harness.py", "analysis/common.py"}
     assert on_disk == {s.path for s in SCRIPTS} | {p for s in SCRIPTS for p in s.runs}
+
+
+def _instructions():
+    """bench/perf/instructions.py as a module (its directory holds the harness it imports)."""
+    sys.path.insert(0, str(BENCH / "perf"))
+    try:
+        spec = importlib.util.spec_from_file_location("bench_instructions", BENCH / "perf" / "instructions.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(BENCH / "perf"))
+    return mod
+
+
+def test_instructions_child_runs_the_main_job_trial() -> None:
+    """What instructions.py counts: the cold trial, then N more, and a RESULT line of them."""
+    ins = _instructions()
+    p = subprocess.run([PY, "-c", ins._CHILD, "2", "1.0"], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert p.returncode == 0, p.stderr[-3000:]
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT"))
+    assert line.split()[1:3] == ["20", "1.0"]  # two more trials of 10 steps (1.0 s each)
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_instructions_counts_a_program_under_valgrind(tmp_path: Path) -> None:
+    """The count is read from cachegrind's summary, and more work counts more."""
+    ins = _instructions()
+    small, line = ins.counted([PY, "-S", "-c", "print('RESULT small')"], tmp_path / "a")
+    big, _ = ins.counted([PY, "-S", "-c", "sum(range(2_000_000)); print('RESULT big')"], tmp_path / "b")
+    assert line == "RESULT small" and 0 < small < big
 
 
 def test_harness_rounds_and_ratios() -> None:
