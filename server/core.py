@@ -162,7 +162,8 @@ class DeviceServer:
             raise ValueError(f"--hold-timeout {hold_timeout_s!r}: must be a number of seconds >= 0 (0 turns it off)")
         self.control = ControlTable(hold_timeout_s=float(hold_timeout_s))
         # Lockstep counts simulated time, so a slow machine never trips it mid-trial.
-        clock = (lambda: self.host.time_s) if self.lockstep else time.monotonic
+        # (the world itself: lockstep needs one, and it stays the host's through every reset)
+        clock = (lambda world=host.world: world.time_s) if self.lockstep else time.monotonic
         self.watchdog = CommandWatchdog(cmd_timeout_s, clock)
         self.schedule: Schedule | None = None if self.lockstep else Schedule(self.period_s / self.speed)
         self._closed = False
@@ -233,7 +234,7 @@ class DeviceServer:
 
     def _advance(self, step_id: int) -> StepOut:
         t0 = time.perf_counter()
-        if self.control.holders:
+        if self.control.holders and self.control.hold_timeout_s:  # (an in-process core has none)
             self.expire_silent_holders()
         for addr in self.watchdog.expired():
             self.stop_base(addr, f"no valid command for {self.watchdog.timeout_s:g} s")

@@ -50,10 +50,10 @@ class Antigen(IntEnum):
     @property
     def danger(self) -> int:
         """0 free (1, 2), 1 obstacle (3-5), 2 collision (6-8): the priority order."""
-        return _DANGER[self._value_]
+        return DANGER[self._value_]
 
 
-_DANGER = (0, 0, 0, 1, 1, 1, 2, 2, 2)  # by antigen value
+DANGER = (0, 0, 0, 1, 1, 1, 2, 2, 2)  # Antigen.danger by value, for loops that index it (2: a collision)
 _COLLISION = (Antigen.COLLISION_RIGHT, Antigen.COLLISION_REAR, Antigen.COLLISION_LEFT)  # by side
 _OBSTACLE = (Antigen.OBSTACLE_RIGHT, Antigen.OBSTACLE_REAR, Antigen.OBSTACLE_LEFT)
 

@@ -25,7 +25,7 @@ from typing import Literal
 
 import numpy as np
 
-from ais.client.controller.antigen import Antigen, antigen_coder, encode_antigen
+from ais.client.controller.antigen import DANGER, Antigen, antigen_coder, encode_antigen
 from ais.client.controller.behaviours import BehaviourRunner, VelocityMap, Wheels
 from ais.client.controller.frozen import filled
 from ais.client.controller.genes import GeneticSequence
@@ -138,11 +138,11 @@ class MainModule:
         return self._running.selection if self._running else None
 
     # -- the loop --------------------------------------------------------------------------
-    def _ends(self, run: _Running, antigen: Antigen, t: float) -> bool:
+    def _ends(self, run: _Running, antigen: Antigen, danger: int, t: float) -> bool:
         age = t - run.t0 + 1e-9
         if age >= self._max_s:
             return True
-        if self._danger_ends and antigen.danger > run.danger:
+        if self._danger_ends and danger > run.danger:
             return True
         return antigen != run.antigen and age >= self._min_s
 
@@ -185,7 +185,8 @@ class MainModule:
         antigen = self._coder.encode(perc.readings, target_seen=blob.seen)
         self.antigen = antigen
         self._antigen_counts[antigen] += 1  # an IntEnum indexes by its value
-        collision = antigen.is_collision
+        danger = DANGER[antigen]  # antigen.danger and .is_collision without their calls, every period
+        collision = danger == 2
         onset = collision and not self._last_collision
         if onset:
             self.collision_onsets += 1
@@ -194,7 +195,7 @@ class MainModule:
         if run is not None:
             if onset:
                 run.collisions += 1
-            if self._ends(run, antigen, perc.time_s):
+            if self._ends(run, antigen, danger, perc.time_s):
                 self._score(run, perc, antigen, goal=False)
                 run = None
         if run is None:

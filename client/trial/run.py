@@ -144,7 +144,8 @@ def _drive(
     next_progress = spec.progress_every_s
     while True:
         client.read()
-        t_rel = client.time_s - t_start
+        now = client.time_s
+        t_rel = now - t_start
         # The task's completion every step, its position when the trajectory takes a point:
         # neither makes a TaskState (one every step cost a batch step several per cent).
         done = client.task_done(name)
@@ -155,7 +156,7 @@ def _drive(
             log.step(t_rel, x, y)
         else:
             log.tick(t_rel)
-        perc = io.read(client.time_s)
+        perc = io.read(now)
         if done is not None and done[0]:
             if done[1] is not None:
                 t_rel = min(t_rel, max(0.0, done[1] - t_start))

@@ -115,3 +115,11 @@ def test_blob_info_largest_target_blob_and_direction() -> None:
     assert get_blob_info([_B(BLUE, 50, 26)], 80, 60, BLUE, SPEC).direction is Direction.LEFT
     assert get_blob_info([_B(BLUE, 50, 27)], 80, 60, BLUE, SPEC).direction is Direction.CENTRE
     assert get_blob_info([_B(BLUE, 50, 53)], 80, 60, BLUE, SPEC).direction is Direction.RIGHT
+
+
+def test_the_danger_table_is_each_antigens_danger() -> None:
+    """The main module reads DANGER[antigen] every period in place of the properties."""
+    from ais.client.controller.antigen import DANGER
+
+    for a in Antigen:
+        assert DANGER[a] == a.danger and (DANGER[a] == 2) is a.is_collision
