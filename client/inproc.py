@@ -102,13 +102,7 @@ class InProcessTransport:
 
     def step(self, step_id: int, commands: dict[str, bytes | BaseModel], grant: bytes) -> FrameData:
         """Apply ``commands`` and advance one period; the frame of that step."""
-        if self._fault is not None or self._closed:
-            self.raise_if_broken()
-        try:  # _call's work, written out: this runs every step
-            out = self.core.step_commands(step_id, commands, grant)
-        except Exception as exc:
-            self._fault = f"{type(exc).__name__}: {exc}"
-            raise InProcessFault(f"{self.where} failed in a step: {self._fault}") from exc
+        out = self._call("a step", self.core.step_commands, step_id, commands, grant)
         return self._frame(out)
 
     def frames(self) -> list[FrameData]:
