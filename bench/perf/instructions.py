@@ -94,13 +94,10 @@ def per_step(python: str, trials: int, limit_s: float, prime: bool, work: Path, 
 
 
 def _real(python: str) -> str:
-    """The interpreter itself (valgrind follows no pyenv shim script); a venv's link stays a venv."""
-    path = shutil.which(python) or python
-    text = Path(path).read_bytes()[:2]
-    if text == b"#!":  # a shim script: ask the interpreter for its own executable
-        path = subprocess.run([path, "-c", "import sys; print(sys.executable)"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    return path
+    """The interpreter itself, as it names itself (valgrind follows no pyenv shim script; a
+    venv's interpreter stays the venv's, with its checkout)."""
+    return subprocess.run([python, "-c", "import sys; print(sys.executable)"], capture_output=True, text=True,
+                          check=True).stdout.strip()
 
 
 def main() -> None:
