@@ -150,18 +150,9 @@ def ref_faces_squarely(pose, segs, avoid=frozenset()):
 
 
 def ref_straight_path_end(x, y, yaw, segs, max_m=100.0):
-    segs = np.asarray(segs, float).reshape(-1, 4)
-    if len(segs) == 0:
-        return max_m
-    dx, dy = math.cos(yaw), math.sin(yaw)
-    ax, ay = segs[:, 0] - x, segs[:, 1] - y
-    ex, ey = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
-    den = dx * ey - dy * ex
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (ax * ey - ay * ex) / den
-        u = (ax * dy - ay * dx) / den
-    ok = (np.abs(den) > 1e-12) & (t >= 0) & (u >= -1e-12) & (u <= 1 + 1e-12)
-    return float(min(max_m, t[ok].min())) if ok.any() else max_m
+    # The old code wrote first_hit's crossing test out again here and took the nearest t: the
+    # same value as first_hit's distance (t >= 0 keeps NaN out, so min and argmin agree).
+    return ref_first_hit(x, y, yaw, segs, max_m)[0]
 
 
 def ref_reaches_straight(pose, segs, target, reach_m):
