@@ -16,7 +16,9 @@
 (t) the main job's trial (``aisc run idiotypic``: W2, seed 0, the shipped genes and params), whole,
     on the in-process transport and over Zenoh (a lockstep aisd child process), one after the
     other in each round, each in its own warm process: "x real time" is the trial's simulated
-    time over its wall time.
+    time over its wall time. The in-process part then runs the trial once more with timers, for
+    its own work per step: the engine's (the server core's count) and the AIS's (main module and
+    robot module), the floor the rest of the step (client, core, transport, proxies) sits on.
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
     z_ping/z_pong do it: the pong echoes in its callback, the ping waits in recv().
 (d) For reference, (b)'s message pattern in plain Zenoh with no engine and no codec: the client
@@ -170,13 +172,50 @@ class MainTrial:
         self._run_trial = run_trial
         self.spec = TrialSpec(robot="pioneer", controller="idiotypic", seed=0, max_time_s=max_time_s)
         self.emb = open_embedded("W2", ["pioneer"], seed=0, transport=transport)
+        self.inproc = transport == "inproc"
         self.run()  # warm: numba's kernels, the caches
 
     def run(self) -> dict:
         t0 = time.perf_counter()
         r = self._run_trial(self.emb.client, self.spec)
         wall = time.perf_counter() - t0
-        return {"wall": wall, "sim_s": r.time_s, "steps": r.steps, "summary": [r.time_s, r.collisions, r.selections]}
+        out = {"wall": wall, "sim_s": r.time_s, "steps": r.steps, "summary": [r.time_s, r.collisions, r.selections]}
+        if self.inproc:
+            out["floor"] = self.floor()
+        return out
+
+    def floor(self) -> dict:
+        """The same trial again, timing its own work per step [s]: the engine's (the server
+        core's count: the watchdog, the physics, the sensors, the task) and the AIS's (its
+        main module's step, and its robot module's reading and set_speed). The timer around
+        each of these three calls adds about 0.26 us to it (measured on a no-op method), part
+        of which the timer counts; the plain run above has no timer."""
+        from ais.client.controller.main import MainModule
+        from ais.client.controller.robot import RobotModule
+
+        spent = {"main": 0.0, "robot": 0.0}
+        pc = time.perf_counter
+        saved = [(MainModule, "step", "main"), (RobotModule, "read", "robot"), (RobotModule, "set_speed", "robot")]
+        originals = [getattr(cls, name) for cls, name, _ in saved]
+        for (cls, name, label), f in zip(saved, originals):
+
+            def timed(*a, _f=f, _label=label):
+                t = pc()
+                try:
+                    return _f(*a)
+                finally:
+                    spent[_label] += pc() - t
+            setattr(cls, name, timed)
+        try:
+            before = self.emb.client.server_stats()
+            r = self._run_trial(self.emb.client, self.spec)
+            after = self.emb.client.server_stats()
+        finally:
+            for (cls, name, _), f in zip(saved, originals):
+                setattr(cls, name, f)
+        n = after.steps - before.steps
+        return {"engine": (after.step_engine_s - before.step_engine_s) / n, "main": spent["main"] / r.steps,
+                "robot": spent["robot"] / r.steps}
 
     def close(self) -> dict:
         self.emb.close()
@@ -368,6 +407,7 @@ def _round_record(row: dict) -> dict:
     out.update({"b_busy_us": row["b_busy"] * 1e6, "t_inproc_x_real_time": row["ti"], "t_zenoh_x_real_time": row["tz"],
                 "t_summary": row["ti_summary"], "t_same_result": row["ti_summary"] == row["tz_summary"],
                 "c_median_us": _med(row["c"]) * 1e6, "d_median_us": _med(row["d"]) * 1e6})
+    out.update({f"t_floor_{k}_us": v * 1e6 for k, v in row["floor"].items()})
     return out
 
 
@@ -420,6 +460,7 @@ def main() -> None:
         row.update(i=i["per"], i_wall=i["wall"], i_eng=i["engine"])
         for name in ("ti", "tz"):
             row.update({name: got[name]["sim_s"] / got[name]["wall"], f"{name}_summary": got[name]["summary"]})
+        row["floor"] = got["ti"]["floor"]
         rows.append(row)
         rec.rounds.append(_round_record(row))
         line = (f"  round {r + 1}: ref {row['ref'] * 1e3:.2f} ms  a {_med(row['a']) * 1e6:3.0f}"
@@ -481,6 +522,13 @@ def main() -> None:
     print(f"(t) the main job's W2 trial: in process {_med(ti):.0f} x real time (rounds {', '.join(f'{x:.0f}' for x in ti)}),"
           f" over zenoh {_med(tz):.0f} x (rounds {', '.join(f'{x:.0f}' for x in tz)}); ratio"
           f" {_med([a / b for a, b in zip(ti, tz)]):.2f} x; same result on both: {same}   [target in process >= 1500x]")
+    fl = {k: _med([row["floor"][k] for row in rows]) for k in ("engine", "main", "robot")}
+    rec.results.update({f"t_floor_{k}_us": v * 1e6 for k, v in fl.items()})
+    own, all_own = fl["engine"] + fl["main"], fl["engine"] + fl["main"] + fl["robot"]
+    print(f"    its own work in the in-process trial, per step (medians of the rounds): engine {fl['engine'] * 1e6:.0f} us"
+          f" + the AIS's main module {fl['main'] * 1e6:.0f} us = {own * 1e6:.0f} us ({period / own:.0f} x);"
+          f" + its robot module {fl['robot'] * 1e6:.0f} us = {all_own * 1e6:.0f} us ({period / all_own:.0f} x);"
+          f" 1500x is {period / 1500 * 1e6:.1f} us a step")
     print(f"    in aisd per (b) step (medians of the rounds): engine {_med([row['b_eng'] for row in rows]) * 1e6:.0f} us,"
           f" engine + decode + encode + puts {_med([row['b_busy'] for row in rows]) * 1e6:.0f} us")
     print(f"(c) zenoh ping-pong:  {c * 1e6:6.0f} us median (mean {statistics.fmean(C) * 1e6:.0f},"
