@@ -27,6 +27,7 @@ from harness import Record, add_options, apply_quick, interleave
 
 PATTERNS = {
     "engine W2 x": r"Pioneer.*?step\+sample, whole run:\s+(\d+) x real time",
+    "lockstep a us": r"\(a\) engine alone:\s+(\d+) us/step median",
     "lockstep b x": r"\(b\) closed loop tcp:.*?= (\d+) x real time",
     "lockstep b median step us": r"\(b\) closed loop tcp:.*?median step (\d+) us",
     "lockstep p x": r"\(p\) b with --cpu \d+:.*?= (\d+) x real time",
