@@ -17,8 +17,8 @@
     on the in-process transport and over Zenoh (a lockstep aisd child process), one after the
     other in each round, each in its own warm process: "x real time" is the trial's simulated
     time over its wall time. The in-process part then runs the trial once more with timers, for
-    its own work per step: the engine's (the server core's count) and the AIS's (main module and
-    robot module), the floor the rest of the step (client, core, transport, proxies) sits on.
+    its own work per step: the engine's and the AIS's (main module and robot module), the floor
+    the rest of the step (client, core, transport, proxies) sits on.
 (c) Raw Zenoh ping-pong between two processes over tcp loopback, 64 B, as zenoh-python's
     z_ping/z_pong do it: the pong echoes in its callback, the ping waits in recv().
 (d) For reference, (b)'s message pattern in plain Zenoh with no engine and no codec: the client
@@ -185,37 +185,35 @@ class MainTrial:
         return out
 
     def floor(self) -> dict:
-        """The same trial again, timing its own work per step [s]: the engine's (the server
-        core's count: the watchdog, the physics, the sensors, the task) and the AIS's (its
-        main module's step, and its robot module's reading and set_speed). The timer around
-        each of these three calls adds about 0.26 us to it (measured on a no-op method), part
-        of which the timer counts; the plain run above has no timer."""
+        """The same trial again, timing its own work per step [s]: the engine's (its command,
+        step, sample and task_bodies calls) and the AIS's (its main module's step, and its robot
+        module's read and set_speed). The timer around each call adds about 0.26 us to it
+        (measured on a no-op method), part of which the timer counts; the plain run above has
+        no timers."""
         from ais.client.controller.main import MainModule
         from ais.client.controller.robot import RobotModule
+        from ais.drivers.sim.engine import Engine
 
-        spent = {"main": 0.0, "robot": 0.0}
+        spent = {"engine": 0.0, "main": 0.0, "robot": 0.0}
         pc = time.perf_counter
-        saved = [(MainModule, "step", "main"), (RobotModule, "read", "robot"), (RobotModule, "set_speed", "robot")]
-        originals = [getattr(cls, name) for cls, name, _ in saved]
-        for (cls, name, label), f in zip(saved, originals):
+        timed_calls = [(Engine, name, "engine") for name in ("command", "step", "sample", "task_bodies")]
+        timed_calls += [(MainModule, "step", "main"), (RobotModule, "read", "robot"), (RobotModule, "set_speed", "robot")]
+        originals = [getattr(cls, name) for cls, name, _ in timed_calls]
+        for (cls, name, label), f in zip(timed_calls, originals):
 
-            def timed(*a, _f=f, _label=label):
+            def timed(*a, _f=f, _label=label, **k):
                 t = pc()
                 try:
-                    return _f(*a)
+                    return _f(*a, **k)
                 finally:
                     spent[_label] += pc() - t
             setattr(cls, name, timed)
         try:
-            before = self.emb.client.server_stats()
             r = self._run_trial(self.emb.client, self.spec)
-            after = self.emb.client.server_stats()
         finally:
-            for (cls, name, _), f in zip(saved, originals):
+            for (cls, name, _), f in zip(timed_calls, originals):
                 setattr(cls, name, f)
-        n = after.steps - before.steps
-        return {"engine": (after.step_engine_s - before.step_engine_s) / n, "main": spent["main"] / r.steps,
-                "robot": spent["robot"] / r.steps}
+        return {k: v / r.steps for k, v in spent.items()}
 
     def close(self) -> dict:
         self.emb.close()
