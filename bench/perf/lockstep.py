@@ -173,7 +173,7 @@ class MainTrial:
         self.spec = TrialSpec(robot="pioneer", controller="idiotypic", seed=0, max_time_s=max_time_s)
         self.emb = open_embedded("W2", ["pioneer"], seed=0, transport=transport)
         self.inproc = transport == "inproc"
-        self.run()  # warm: numba's kernels, the caches
+        run_trial(self.emb.client, self.spec)  # warm: numba's kernels, the caches
 
     def run(self) -> dict:
         t0 = time.perf_counter()
@@ -187,9 +187,9 @@ class MainTrial:
     def floor(self) -> dict:
         """The same trial again, timing its own work per step [s]: the engine's (its command,
         step, sample and task_bodies calls) and the AIS's (its main module's step, and its robot
-        module's read and set_speed). The timer around each call adds about 0.26 us to it
-        (measured on a no-op method), part of which the timer counts; the plain run above has
-        no timers."""
+        module's read and set_speed). The timer around each call adds about 0.34 us to it
+        (measured around a no-op method), part of which the timer counts; the plain run above
+        has no timers."""
         from ais.client.controller.main import MainModule
         from ais.client.controller.robot import RobotModule
         from ais.drivers.sim.engine import Engine

@@ -116,6 +116,8 @@ def test_script_runs(script: Script, started) -> None:
     if script.record:
         rec = json.loads((tmp / "record.json").read_text())
         _check_record(rec, script.path)
+        if script.path == "perf/lockstep.py":  # the floor's timers wrap calls the trial makes
+            assert all(rec["results"][f"t_floor_{k}_us"] > 0 for k in ("engine", "main", "robot")), rec["results"]
         for side in ("A", "B") if script.runs else ():
             inner = rec["rounds"][0][side]["records"]
             assert len(inner) == len(script.runs)
